@@ -1,0 +1,81 @@
+"""Every Zenoh key expression the project uses, built here and nowhere else.
+
+Each robot's keys live under its own prefix ``swarm/<run>/robot/<id>/`` so that
+an access-control rule per robot can allow it exactly its own keys.
+"""
+
+from __future__ import annotations
+
+import re
+
+_ID = re.compile(r"^[A-Za-z0-9_-]+$")
+
+
+def _check(part: str, what: str) -> str:
+    if not _ID.match(part):
+        raise ValueError(f"{what} {part!r} may only hold letters, digits, '-' and '_'")
+    return part
+
+
+def run_prefix(run: str) -> str:
+    return f"swarm/{_check(run, 'run name')}"
+
+
+def robot_prefix(run: str, robot_id: str) -> str:
+    return f"{run_prefix(run)}/robot/{_check(robot_id, 'robot id')}"
+
+
+def sense_key(run: str, robot_id: str) -> str:
+    """World (or gateway) to robot: one sense packet per tick."""
+    return f"{robot_prefix(run, robot_id)}/sense"
+
+
+def act_key(run: str, robot_id: str) -> str:
+    """Robot to world: one act packet per tick."""
+    return f"{robot_prefix(run, robot_id)}/act"
+
+
+def alive_key(run: str, robot_id: str) -> str:
+    """Liveliness token an agent holds while its controller runs."""
+    return f"{robot_prefix(run, robot_id)}/alive"
+
+
+def config_key(run: str, robot_id: str) -> str:
+    """Queryable on the world server that answers a robot's AgentConfig."""
+    return f"{robot_prefix(run, robot_id)}/config"
+
+
+def all_acts(run: str) -> str:
+    return f"{run_prefix(run)}/robot/*/act"
+
+
+def all_alive(run: str) -> str:
+    return f"{run_prefix(run)}/robot/*/alive"
+
+
+def robot_id_of(key: str) -> str | None:
+    """The robot id in a ``swarm/<run>/robot/<id>/...`` key, or None."""
+    parts = key.split("/")
+    if len(parts) >= 4 and parts[0] == "swarm" and parts[2] == "robot":
+        return parts[3]
+    return None
+
+
+def status_key(run: str) -> str:
+    """World to monitors: progress once per tick (sim time, objects' distances)."""
+    return f"{run_prefix(run)}/status"
+
+
+def state_key(run: str) -> str:
+    """World to monitors and recorders: every robot's and object's pose each tick."""
+    return f"{run_prefix(run)}/state"
+
+
+def event_key(run: str) -> str:
+    """World to monitors: events (state changes, kills, drops, success)."""
+    return f"{run_prefix(run)}/event"
+
+
+def control_key(run: str) -> str:
+    """Launcher and world: run control (start, stop, kill requests)."""
+    return f"{run_prefix(run)}/control"
