@@ -1,0 +1,396 @@
+"""The simulated world: pymunk physics, the robots' sensors and the neighbour radio.
+
+One :class:`World` per run. The world loop drives it in the fixed tick order
+act, physics, media, sense::
+
+    world.step(commands)               # act + physics: dt in physics_substeps substeps
+    inboxes = world.deliver(outboxes)  # media: the neighbour radio
+    packets = world.sense(tick, inboxes)
+
+Physics is top-down (no gravity), SI units. Robots are dynamic discs driven
+the way pymunk's ``tank.py`` example drives its tank: each robot is tied to a
+kinematic *control body* by a pivot joint and a gear joint with no error
+correction (``max_bias = 0``) and a large ``max_force``; setting the control
+body's velocity to the commanded differential-drive velocity makes the robot
+follow it with a bounded force. The robot is thus hard to push (the paper's
+guiders are not pushed aside by the objects) yet is stopped by walls,
+obstacles and other robots. Objects are dynamic discs that slide with ground
+friction (pivot and gear joints to the static body, ``max_force`` from
+Coulomb friction).
+
+Determinism: the only randomness is :attr:`World.rng`, seeded with the
+scenario's seed, drawn in a fixed order (sensor noise in :meth:`World.sense`,
+radio loss in :meth:`World.deliver`, each only when its fault is non-zero).
+The physics step is fixed. Bodies and shapes are added in scenario order, so
+the same scenario and commands give bit-identical poses in any process.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pymunk
+import pymunk.batch as pmb
+
+from robot_agent.interfaces import Message, Neighbour, Payload, Pose, SensePacket
+from world_server.scenario import ROBOT_MASS, Scenario
+from world_server.sensors import RangeRing, range_and_bearing, static_segments, wrap_angle
+
+#: Standard gravity, m/s^2: the normal force of the objects' ground friction.
+GRAVITY = 9.81
+#: Ground (floor) friction coefficient of the objects, Coulomb. 0.3 is a paper
+#: cup or light cardboard box on a smooth floor; the paper does not give one.
+OBJECT_GROUND_MU = 0.3
+#: The robot drive's force limit, N: the most the control joint may apply to
+#: follow the commanded velocity. 2 kg * 50 m/s^2, so that the body tracks its
+#: command within a substep (and an object of ~0.3 kg at 0.25 m/s, stopped in a
+#: substep, needs only ~15 N to be held off), yet is finite so that a wall's
+#: contact, which has no limit, always wins against it.
+ROBOT_DRIVE_FORCE = 100.0
+#: The robot drive's torque limit, N m: I * 500 rad/s^2 for the 2 kg, r = 0.1 m disc.
+ROBOT_DRIVE_TORQUE = 5.0
+#: Surface (Coulomb) friction of each shape; Chipmunk multiplies the two of a
+#: contact, so every contact has mu = 0.25 (plastic on plastic or cardboard).
+SURFACE_FRICTION = 0.5
+#: Collision solver iterations per substep. Chipmunk's default of 10 is enough
+#: for the few simultaneous contacts of a formation at 10 substeps per tick.
+SOLVER_ITERATIONS = 10
+
+# Collision types (pymunk shape.collision_type).
+_ROBOT, _OBJECT, _OBSTACLE, _WALL = 1, 2, 3, 4
+
+# Float layout of the batch reads: per body [angle, x, y, vx, vy, omega].
+_STATE_FIELDS = (
+    pmb.BodyFields.ANGLE
+    | pmb.BodyFields.POSITION
+    | pmb.BodyFields.VELOCITY
+    | pmb.BodyFields.ANGULAR_VELOCITY
+)
+# The substep write: per body [vx, vy, omega].
+_DRIVE_FIELDS = pmb.BodyFields.VELOCITY | pmb.BodyFields.ANGULAR_VELOCITY
+
+
+class World:
+    """The simulated arena of one scenario. See the module docstring."""
+
+    robot_ids: tuple[str, ...]
+    """Robot ids in scenario order (leader, pusher, guiders)."""
+    object_ids: tuple[str, ...]
+    """Object ids in scenario order."""
+    rng: np.random.Generator
+    """The world's only source of randomness, seeded with ``scenario.seed``."""
+    robot_obstacle_contacts: int
+    """How many times a robot began touching an obstacle polygon, over the run."""
+    robot_wall_contacts: int
+    """How many times a robot began touching an arena wall, over the run."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.robot_ids = tuple(r.id for r in scenario.robots)
+        self.object_ids = tuple(o.id for o in scenario.objects)
+        self.rng = np.random.default_rng(scenario.seed)
+        self.robot_obstacle_contacts = 0
+        self.robot_wall_contacts = 0
+
+        p = scenario.robot
+        self._params = p
+        self._n = len(scenario.robots)
+        self._m = len(scenario.objects)
+        self._dt = float(scenario.dt)
+        self._substeps = int(scenario.physics_substeps)
+        self._h = self._dt / self._substeps
+        self._steps = 0
+        self._leader = tuple(r.role == "leader" for r in scenario.robots)
+        # Neighbours and radio messages are listed in id-string order (the
+        # contract's "id order"); this is that order as robot indices.
+        self._by_id = tuple(sorted(range(self._n), key=lambda i: self.robot_ids[i]))
+        self._goal = np.asarray(scenario.goal, dtype=np.float64)
+        self._object_r = np.array([o.radius for o in scenario.objects], dtype=np.float64)
+
+        space = pymunk.Space()
+        space.iterations = SOLVER_ITERATIONS
+        space.gravity = (0.0, 0.0)
+        self._space = space
+        static = space.static_body
+
+        # Bodies are added robots, control bodies, objects: the batch API reads
+        # and writes them in that (insertion) order.
+        self._robot_bodies: list[pymunk.Body] = []
+        robot_moment = pymunk.moment_for_circle(ROBOT_MASS, 0.0, p.radius)
+        for spec in scenario.robots:
+            body = pymunk.Body(ROBOT_MASS, robot_moment)
+            body.position = (spec.x, spec.y)
+            body.angle = spec.theta
+            shape = pymunk.Circle(body, p.radius)
+            shape.friction = SURFACE_FRICTION
+            shape.collision_type = _ROBOT
+            space.add(body, shape)
+            self._robot_bodies.append(body)
+        controls: list[pymunk.Body] = []
+        for body in self._robot_bodies:
+            control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+            controls.append(control)
+            control.position = body.position
+            control.angle = body.angle
+            pivot = pymunk.PivotJoint(control, body, (0.0, 0.0), (0.0, 0.0))
+            pivot.max_bias = 0.0  # follow the velocity, never correct position
+            pivot.max_force = ROBOT_DRIVE_FORCE
+            gear = pymunk.GearJoint(control, body, 0.0, 1.0)
+            gear.max_bias = 0.0
+            gear.max_force = ROBOT_DRIVE_TORQUE
+            space.add(control, pivot, gear)
+        self._object_bodies: list[pymunk.Body] = []
+        for o in scenario.objects:
+            body = pymunk.Body(o.mass, pymunk.moment_for_circle(o.mass, 0.0, o.radius))
+            body.position = (o.x, o.y)
+            shape = pymunk.Circle(body, o.radius)
+            shape.friction = SURFACE_FRICTION
+            shape.collision_type = _OBJECT
+            # Ground friction: the joints to the static body resist sliding with
+            # the Coulomb force mu m g and turning with the torque of a disc of
+            # uniform pressure, (2/3) mu m g R.
+            slide = pymunk.PivotJoint(static, body, (0.0, 0.0), (0.0, 0.0))
+            slide.max_bias = 0.0
+            slide.max_force = OBJECT_GROUND_MU * o.mass * GRAVITY
+            spin = pymunk.GearJoint(static, body, 0.0, 1.0)
+            spin.max_bias = 0.0
+            spin.max_force = 2.0 / 3.0 * OBJECT_GROUND_MU * o.mass * GRAVITY * o.radius
+            space.add(body, shape, slide, spin)
+            self._object_bodies.append(body)
+
+        for poly in scenario.obstacles:
+            block = pymunk.Poly(static, [(float(x), float(y)) for x, y in poly])
+            block.friction = SURFACE_FRICTION
+            block.collision_type = _OBSTACLE
+            space.add(block)
+        w, h = scenario.size
+        corners = [(0.0, 0.0), (w, 0.0), (w, h), (0.0, h)]
+        for i in range(4):
+            wall = pymunk.Segment(static, corners[i], corners[(i + 1) % 4], 0.0)
+            wall.friction = SURFACE_FRICTION
+            wall.collision_type = _WALL
+            space.add(wall)
+
+        space.on_collision(_ROBOT, _OBSTACLE, begin=self._on_obstacle)
+        space.on_collision(_ROBOT, _WALL, begin=self._on_wall)
+
+        seg_start, seg_edge = static_segments(scenario.size, scenario.obstacles)
+        self._ring = RangeRing(p.radius, p.sensing_range, p.sensor_angles, seg_start, seg_edge)
+
+        # The batch API walks the space's bodies in its own order: ours in
+        # insertion order, then the static body. Check that once, here, so a
+        # pymunk that walks differently fails loudly instead of driving the
+        # wrong bodies.
+        ours = self._robot_bodies + controls + self._object_bodies
+        self._n_bodies = len(ours)
+        ids_buf = pmb.Buffer()
+        pmb.get_space_bodies(space, pmb.BodyFields.BODY_ID, ids_buf)
+        walked = list(memoryview(ids_buf.int_buf()).cast("P"))
+        if walked[: self._n_bodies] != [b.id for b in ours]:
+            raise RuntimeError("pymunk.batch walks bodies in an unexpected order")
+        self._n_records = len(walked)
+        self._objects = slice(2 * self._n, 2 * self._n + self._m)  # their rows in the state
+        # Preallocated batch buffers. _drive is handed to pymunk once and then
+        # only written in place (pymunk keeps a pointer to its memory). It has a
+        # record for every body pymunk walks; the static body's stays zero.
+        self._read_buf = pmb.Buffer()
+        self._drive = np.zeros((self._n_records, 3), dtype=np.float64)
+        self._drive_buf = pmb.Buffer()
+        self._drive_buf.set_float_buf(self._drive.reshape(-1))
+        self._applied = np.zeros((self._n, 2), dtype=np.float64)
+        self._state_cache: np.ndarray | None = None
+
+    # --- collision callbacks -------------------------------------------------
+
+    def _on_obstacle(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        self.robot_obstacle_contacts += 1
+
+    def _on_wall(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        self.robot_wall_contacts += 1
+
+    # --- state ---------------------------------------------------------------
+
+    @property
+    def time(self) -> float:
+        """Simulated seconds: ``dt`` times the number of :meth:`step` calls so far
+        (computed, not summed, so it does not drift)."""
+        return self._steps * self._dt
+
+    def _read_state(self) -> np.ndarray:
+        """Per body [angle, x, y, vx, vy, omega]: robots, control bodies, objects
+        (insertion order), then pymunk's static body."""
+        buf = self._read_buf
+        buf.clear()
+        pmb.get_space_bodies(self._space, _STATE_FIELDS, buf)
+        return np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(self._n_records, 6)
+
+    def _state(self) -> np.ndarray:
+        """The state after the last step, read from pymunk once and cached."""
+        if self._state_cache is None:
+            self._state_cache = self._read_state().copy()
+        return self._state_cache
+
+    def robot_poses(self) -> np.ndarray:
+        """(N, 3) float64: x, y (m, map frame), theta (rad, in (-pi, pi]) per robot."""
+        s = self._state()[: self._n]
+        out = np.empty((self._n, 3))
+        out[:, :2] = s[:, 1:3]
+        out[:, 2] = wrap_angle(s[:, 0])
+        return out
+
+    def object_poses(self) -> np.ndarray:
+        """(M, 3) float64: x, y (m, map frame), theta (rad, in (-pi, pi]) per object."""
+        s = self._state()[self._objects]
+        out = np.empty((self._m, 3))
+        out[:, :2] = s[:, 1:3]
+        out[:, 2] = wrap_angle(s[:, 0])
+        return out
+
+    def object_distances_to_goal(self) -> np.ndarray:
+        """(M,) float64: distance from each object's centre to the goal point, m."""
+        s = self._state()[self._objects]
+        d: np.ndarray = np.hypot(s[:, 1] - self._goal[0], s[:, 2] - self._goal[1])
+        return d
+
+    def applied_commands(self) -> np.ndarray:
+        """(N, 2) float64: the (v m/s, omega rad/s) actually applied in the last
+        :meth:`step`, after the speed and acceleration limits."""
+        return self._applied.copy()
+
+    # --- act + physics ---------------------------------------------------------
+
+    def step(self, commands: np.ndarray) -> None:
+        """Advance ``dt`` seconds with the robots driving ``commands``.
+
+        ``commands`` is (N, 2) float64, the desired (v m/s, omega rad/s) of
+        each robot in robot order. Each is clamped to ``max_speed`` and
+        ``max_turn_rate``, then moved from the previously applied command by at
+        most ``max_accel * dt`` and ``max_turn_accel * dt`` (the bang-bang
+        controller's limits), and held for the whole tick.
+        """
+        cmd = np.asarray(commands, dtype=np.float64)
+        if cmd.shape != (self._n, 2):
+            raise ValueError(f"commands must have shape ({self._n}, 2), got {cmd.shape}")
+        if not np.isfinite(cmd).all():
+            raise ValueError("commands must be finite")
+        p = self._params
+        v = np.clip(cmd[:, 0], -p.max_speed, p.max_speed)
+        w = np.clip(cmd[:, 1], -p.max_turn_rate, p.max_turn_rate)
+        prev = self._applied
+        dv = p.max_accel * self._dt
+        dw = p.max_turn_accel * self._dt
+        v = prev[:, 0] + np.clip(v - prev[:, 0], -dv, dv)
+        w = prev[:, 1] + np.clip(w - prev[:, 1], -dw, dw)
+        self._applied = np.stack((v, w), axis=1)
+
+        n = self._n
+        drive = self._drive
+        ctrl = drive[n : 2 * n]
+        nb = self._n_bodies
+        for _ in range(self._substeps):
+            s = self._read_state()
+            # Dynamic bodies get their own velocities back unchanged; each control
+            # body gets the robot's commanded velocity along its current heading.
+            drive[:nb] = s[:nb, 3:6]
+            heading = s[:n, 0]
+            ctrl[:, 0] = v * np.cos(heading)
+            ctrl[:, 1] = v * np.sin(heading)
+            ctrl[:, 2] = w
+            pmb.set_space_bodies(self._space, _DRIVE_FIELDS, self._drive_buf)
+            self._space.step(self._h)
+        self._steps += 1
+        self._state_cache = None
+
+    # --- sense -------------------------------------------------------------------
+
+    def sense(self, tick: int, inboxes: Sequence[tuple[Message, ...]]) -> list[SensePacket]:
+        """One :class:`SensePacket` per robot, in robot order, of the current state.
+
+        ``inboxes[i]`` becomes robot ``i``'s ``inbox``. Range readings get
+        Gaussian noise of std ``faults.sensor_noise`` (m), one (N, K) draw from
+        :attr:`rng` per call when it is non-zero, clipped to ``[0, s_max]``.
+        Only the leader gets ``pose``.
+        """
+        if len(inboxes) != self._n:
+            raise ValueError(f"need {self._n} inboxes, got {len(inboxes)}")
+        s = self._state()
+        n = self._n
+        xy = s[:n, 1:3]
+        theta = wrap_angle(s[:n, 0])
+        ranges = self._ring.read(xy, theta, s[self._objects, 1:3], self._object_r)
+        noise = self.scenario.faults.sensor_noise
+        if noise > 0.0:
+            ranges += self.rng.normal(0.0, noise, size=ranges.shape)
+            np.clip(ranges, 0.0, self._params.sensing_range, out=ranges)
+        dist, bearing = range_and_bearing(xy, theta)
+        within = (dist <= self._params.neighbour_range).tolist()
+        dist_l = dist.tolist()
+        bear_l = bearing.tolist()
+        odo_v = (s[:n, 3] * np.cos(theta) + s[:n, 4] * np.sin(theta)).tolist()
+        odo_w = s[:n, 5].tolist()
+        theta_l = theta.tolist()
+        ranges_l = ranges.tolist()
+        ids = self.robot_ids
+        by_id = self._by_id
+        t = self.time
+        packets = []
+        for i in range(n):
+            wi, di, bi = within[i], dist_l[i], bear_l[i]
+            nbrs = tuple(Neighbour(ids[j], di[j], bi[j]) for j in by_id if wi[j] and j != i)
+            pose = Pose(float(xy[i, 0]), float(xy[i, 1]), theta_l[i]) if self._leader[i] else None
+            packets.append(
+                SensePacket(
+                    tick=tick,
+                    time=t,
+                    ranges=tuple(ranges_l[i]),
+                    neighbours=nbrs,
+                    heading=theta_l[i],
+                    v=odo_v[i],
+                    omega=odo_w[i],
+                    inbox=tuple(inboxes[i]),
+                    pose=pose,
+                )
+            )
+        return packets
+
+    # --- media ---------------------------------------------------------------------
+
+    def deliver(self, outboxes: Sequence[Sequence[Payload]]) -> list[tuple[Message, ...]]:
+        """The neighbour radio: each robot's inbox for the next :meth:`sense`.
+
+        ``outboxes[j]`` is what robot ``j`` (robot order) sent this tick.
+        Receiver ``i`` gets every payload of every *other* robot whose centre
+        is within ``comm_range`` of its own, senders in id-string order, each
+        sender's payloads in outbox order. With ``faults.radio_loss`` > 0 each
+        message is lost independently with that probability: one uniform draw
+        from :attr:`rng` per candidate message, receivers in robot order, then
+        senders and payloads in the order above. No draw when it is 0.
+        """
+        n = self._n
+        if len(outboxes) != n:
+            raise ValueError(f"need {n} outboxes, got {len(outboxes)}")
+        ids = self.robot_ids
+        sent = [tuple(Message(ids[j], pl) for pl in outboxes[j]) for j in range(n)]
+        xy = self._state()[:n, 1:3]
+        dx = xy[None, :, 0] - xy[:, 0, None]
+        dy = xy[None, :, 1] - xy[:, 1, None]
+        within = (np.hypot(dx, dy) <= self._params.comm_range).tolist()
+        inboxes: list[list[Message]] = []
+        for i in range(n):
+            wi = within[i]
+            box: list[Message] = []
+            for j in self._by_id:
+                if j != i and wi[j]:
+                    box.extend(sent[j])
+            inboxes.append(box)
+        loss = self.scenario.faults.radio_loss
+        if loss > 0.0:
+            total = sum(len(b) for b in inboxes)
+            keep = (self.rng.random(total) >= loss).tolist()
+            k = 0
+            for i, box in enumerate(inboxes):
+                flags = keep[k : k + len(box)]
+                inboxes[i] = [m for m, kept in zip(box, flags, strict=True) if kept]
+                k += len(box)
+        return [tuple(b) for b in inboxes]
