@@ -12,8 +12,15 @@ reason for each value.
 
 from __future__ import annotations
 
+import copy
+import difflib
+import math
+import re
+import tomllib
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, NoReturn, cast
 
 from robot_agent.interfaces import RobotParams
 
@@ -123,6 +130,9 @@ class Scenario:
     faults: Faults = field(default_factory=Faults)
     text: str = ""
     """The TOML text as loaded, for records."""
+    overrides: tuple[tuple[str, object], ...] = ()
+    """Dotted-path overrides applied on top of ``text`` before validation
+    (see :func:`apply_overrides`), in the order given; ``()`` if none."""
 
     def robot_ids(self) -> tuple[str, ...]:
         return tuple(r.id for r in self.robots)
@@ -136,6 +146,724 @@ def builtin_names() -> list[str]:
     return sorted(p.stem for p in builtin_dir().glob("*.toml"))
 
 
-def load_scenario(name_or_path: str) -> Scenario:
-    """Load a built-in scenario by name, or a TOML file by path."""
-    raise NotImplementedError  # written by the scenario loader change
+def load_scenario(
+    name_or_path: str, overrides: Mapping[str, object] | None = None
+) -> Scenario:
+    """Load a built-in scenario by name, or a TOML file by path.
+
+    A name of a file ``world_server/scenarios/<name>.toml`` that is not also an
+    existing path loads the built-in (``source = "builtin:<name>"``); anything
+    else is a path (``source`` is the path as given). ``overrides`` maps dotted
+    field paths to values set before validation (see :func:`apply_overrides`).
+    """
+    path = Path(name_or_path)
+    names = builtin_names()
+    if not path.exists() and name_or_path in names:
+        source = f"builtin:{name_or_path}"
+        path = builtin_dir() / f"{name_or_path}.toml"
+    else:
+        source = name_or_path
+        if not path.exists():
+            raise ScenarioError(
+                source, "file",
+                f"no such file, and not a built-in scenario (built-ins: {', '.join(names)})",
+            )
+        if path.is_dir():
+            raise ScenarioError(source, "file", "is a directory, not a scenario file")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(source, "toml", f"not UTF-8 text ({exc.reason})") from None
+    except OSError as exc:
+        raise ScenarioError(source, "file", f"cannot read it: {exc.strerror}") from None
+    return load_scenario_text(text, source, overrides)
+
+
+def load_scenario_text(
+    text: str, source: str, overrides: Mapping[str, object] | None = None
+) -> Scenario:
+    """Parse, override, validate and resolve a scenario given as TOML text.
+
+    ``source`` names it in error messages and in :attr:`Scenario.source`.
+    """
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(source, "toml", str(exc)) from None
+    items: tuple[tuple[str, object], ...] = ()
+    if overrides:
+        data = apply_overrides(data, dict(overrides), source=source)
+        items = tuple(overrides.items())
+    return _Builder(source).build(data, text, items)
+
+
+# ---------------------------------------------------------------------------
+# Overrides
+
+_PATH_SEGMENT = re.compile(r"([A-Za-z0-9_-]+)((?:\[\d+\])*)")
+
+
+def _parse_field_path(path: str, source: str) -> list[str | int]:
+    parts: list[str | int] = []
+    for segment in path.split("."):
+        m = _PATH_SEGMENT.fullmatch(segment)
+        if m is None:
+            raise ScenarioError(
+                source, path,
+                "not a field path (write it like 'formation.guiders' or 'obstacles[0].box.center')",
+            )
+        parts.append(m.group(1))
+        parts.extend(int(i) for i in re.findall(r"\d+", m.group(2)))
+    return parts
+
+
+def _plain(value: object) -> object:
+    """Tuples become lists, as TOML arrays parse, so overrides validate like file values."""
+    if isinstance(value, tuple | list):
+        return [_plain(v) for v in value]
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    return value
+
+
+def apply_overrides(
+    data: dict[str, Any], overrides: Mapping[str, object], *, source: str = "overrides"
+) -> dict[str, Any]:
+    """Return a copy of the parsed TOML ``data`` with dotted-path values set.
+
+    A path is keys joined by ``.``, each optionally indexed: ``"formation.guiders"``,
+    ``"obstacles[0].box.center"``, ``"faults.kill[0].at"``. Missing tables are
+    created; an index equal to an array's length appends a new entry. Values are
+    not checked here: the result is validated like a file. Tuples become lists.
+    A path that cannot be followed raises :class:`ScenarioError` naming it.
+    """
+    out = copy.deepcopy(data)
+    for path, value in overrides.items():
+        parts = _parse_field_path(path, source)
+        node: Any = out
+        for i, part in enumerate(parts):
+            last = i == len(parts) - 1
+            where = path if last else _format_parts(parts[: i + 1])
+            fresh: Any = None if last else ([] if isinstance(parts[i + 1], int) else {})
+            if isinstance(part, str):
+                if not isinstance(node, dict):
+                    raise ScenarioError(source, path, f"{where}: the parent is not a table")
+                if last:
+                    node[part] = _plain(value)
+                else:
+                    node = node.setdefault(part, fresh)
+            else:
+                if not isinstance(node, list):
+                    raise ScenarioError(source, path, f"{where}: the parent is not an array")
+                if part > len(node):
+                    raise ScenarioError(
+                        source, path,
+                        f"index {part} is past the end (the array has {len(node)} entries)",
+                    )
+                if part == len(node):
+                    node.append(fresh)
+                if last:
+                    node[part] = _plain(value)
+                else:
+                    node = node[part]
+    return out
+
+
+def _format_parts(parts: Sequence[str | int]) -> str:
+    text = ""
+    for part in parts:
+        if isinstance(part, int):
+            text += f"[{part}]"
+        else:
+            text += f".{part}" if text else part
+    return text
+
+
+# ---------------------------------------------------------------------------
+# Validation
+
+_MISSING: Any = object()
+_NAME = re.compile(r"[a-z0-9-]+")
+_TOP_KEYS = (
+    "format", "name", "description", "seed", "max_time",
+    "world", "goal", "robot", "formation", "objects", "obstacles", "faults",
+)
+_WORLD_KEYS = ("size", "dt", "physics_substeps")
+_GOAL_KEYS = ("position", "radius")
+_FORMATION_KEYS = ("leader", "heading", "guiders")
+_OBJECT_KEYS = ("radius", "position", "mass")
+_OBSTACLE_KEYS = ("vertices", "box")
+_BOX_KEYS = ("center", "size", "angle_deg")
+_FAULT_KEYS = ("radio_loss", "sensor_noise", "kill")
+_KILL_KEYS = ("robot", "at")
+#: Defaults the format page gives for ``[world]``.
+WORLD_DEFAULTS = {"dt": 0.05, "physics_substeps": 10}
+#: Slack for obstacle vertices on the arena border: a rotated box computed
+#: with cos/sin may land 1e-17 m outside a wall it was meant to touch.
+_BORDER_TOLERANCE = 1e-9
+
+
+def _join(path: str, key: str) -> str:
+    return f"{path}.{key}" if path else key
+
+
+def _describe(value: object) -> str:
+    if isinstance(value, bool):
+        return f"boolean {str(value).lower()}"
+    if isinstance(value, int):
+        return f"integer {value}"
+    if isinstance(value, float):
+        return f"float {value!r}"
+    if isinstance(value, str):
+        return f"string {value!r}"
+    if isinstance(value, list):
+        return "an array"
+    if isinstance(value, dict):
+        return "a table"
+    return f"a {type(value).__name__}"
+
+
+def _pt(p: Sequence[float]) -> str:
+    return f"({p[0]:.3f}, {p[1]:.3f})"
+
+
+class _Builder:
+    """Validates parsed TOML and resolves it; raises on the first problem."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, path: str, problem: str) -> NoReturn:
+        raise ScenarioError(self.source, path, problem)
+
+    # -- typed readers -----------------------------------------------------
+
+    def keys(self, table: Mapping[str, object], path: str, known: Sequence[str]) -> None:
+        for key in table:
+            if key not in known:
+                close = difflib.get_close_matches(key, known, n=1)
+                hint = f"; did you mean '{close[0]}'?" if close else ""
+                self.fail(
+                    _join(path, key),
+                    f"unknown field{hint} (known here: {', '.join(known)})",
+                )
+
+    def get(self, table: Mapping[str, object], path: str, key: str, required: bool) -> Any:
+        if key in table:
+            return table[key]
+        if required:
+            where = f"[{path}]" if path else "the top level"
+            self.fail(_join(path, key), f"missing required field (in {where})")
+        return _MISSING
+
+    def table(
+        self, parent: Mapping[str, object], path: str, key: str, required: bool
+    ) -> dict[str, Any] | None:
+        value = self.get(parent, path, key, required)
+        if value is _MISSING:
+            return None
+        if not isinstance(value, dict):
+            self.fail(_join(path, key), f"expected a table, got {_describe(value)}")
+        return value
+
+    def tables(self, parent: Mapping[str, object], key: str) -> list[dict[str, Any]]:
+        value = self.get(parent, "", key, False)
+        if value is _MISSING:
+            return []
+        if not isinstance(value, list):
+            self.fail(key, f"expected an array of tables ([[{key}]]), got {_describe(value)}")
+        for i, item in enumerate(value):
+            if not isinstance(item, dict):
+                self.fail(f"{key}[{i}]", f"expected a table, got {_describe(item)}")
+        return value
+
+    def number(self, value: object, path: str) -> float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            self.fail(path, f"expected a number, got {_describe(value)}")
+        if not math.isfinite(value):
+            self.fail(path, f"must be a finite number, got {value}")
+        return float(value)
+
+    def integer(self, value: object, path: str) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            self.fail(path, f"expected an integer, got {_describe(value)}")
+        return value
+
+    def positive(self, value: object, path: str) -> float:
+        x = self.number(value, path)
+        if x <= 0:
+            self.fail(path, f"must be > 0, got {x:g}")
+        return x
+
+    def non_negative(self, value: object, path: str) -> float:
+        x = self.number(value, path)
+        if x < 0:
+            self.fail(path, f"must be >= 0, got {x:g}")
+        return x
+
+    def pair(self, value: object, path: str) -> tuple[float, float]:
+        if not isinstance(value, list) or len(value) != 2:
+            got = f"an array of {len(value)}" if isinstance(value, list) else _describe(value)
+            self.fail(path, f"expected [x, y], an array of 2 numbers, got {got}")
+        for v in value:
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                self.fail(path, f"expected [x, y], an array of 2 numbers, got {_describe(v)} in it")
+            if not math.isfinite(v):
+                self.fail(path, f"must hold finite numbers, got {v}")
+        return float(value[0]), float(value[1])
+
+    def field(
+        self, table: Mapping[str, object], path: str, key: str,
+        kind: str, default: object = _MISSING,
+    ) -> Any:
+        """Read ``table[key]`` as ``kind`` (number, positive, int, str, pair)."""
+        value = self.get(table, path, key, default is _MISSING)
+        if value is _MISSING:
+            return default
+        where = _join(path, key)
+        if kind == "number":
+            return self.number(value, where)
+        if kind == "positive":
+            return self.positive(value, where)
+        if kind == "non_negative":
+            return self.non_negative(value, where)
+        if kind == "int":
+            return self.integer(value, where)
+        if kind == "pair":
+            return self.pair(value, where)
+        if kind == "str":
+            if not isinstance(value, str):
+                self.fail(where, f"expected a string, got {_describe(value)}")
+            return value
+        raise ValueError(kind)  # pragma: no cover - programming error
+
+    # -- the file ----------------------------------------------------------
+
+    def build(
+        self, data: dict[str, Any], text: str, overrides: tuple[tuple[str, object], ...]
+    ) -> Scenario:
+        fmt = self.field(data, "", "format", "int")
+        if fmt != FORMAT:
+            self.fail("format", f"unsupported format {fmt}; this project reads format {FORMAT}")
+        self.keys(data, "", _TOP_KEYS)
+        name = self.field(data, "", "name", "str")
+        if not _NAME.fullmatch(name):
+            self.fail(
+                "name", f"must match [a-z0-9-]+ (lower-case letters, digits, '-'), got {name!r}"
+            )
+        description = self.field(data, "", "description", "str", "")
+        if "\n" in description or "\r" in description:
+            self.fail("description", "must be one line")
+        seed = self.field(data, "", "seed", "int", 0)
+        if seed < 0:
+            self.fail("seed", f"must be >= 0 (it seeds numpy's generator), got {seed}")
+        max_time = self.field(data, "", "max_time", "positive")
+
+        world = self.table(data, "", "world", True) or {}
+        self.keys(world, "world", _WORLD_KEYS)
+        size = self.field(world, "world", "size", "pair")
+        if size[0] <= 0 or size[1] <= 0:
+            self.fail("world.size", f"width and height must be > 0, got {list(size)}")
+        dt = self.field(world, "world", "dt", "positive", WORLD_DEFAULTS["dt"])
+        substeps = self.field(
+            world, "world", "physics_substeps", "int", WORLD_DEFAULTS["physics_substeps"]
+        )
+        if substeps < 1:
+            self.fail("world.physics_substeps", f"must be >= 1, got {substeps}")
+
+        goal = self.table(data, "", "goal", True) or {}
+        self.keys(goal, "goal", _GOAL_KEYS)
+        goal_pos = self.field(goal, "goal", "position", "pair")
+        if not (0 <= goal_pos[0] <= size[0] and 0 <= goal_pos[1] <= size[1]):
+            self.fail(
+                "goal.position",
+                f"{_pt(goal_pos)} lies outside the {size[0]:g} x {size[1]:g} m arena",
+            )
+        goal_radius = self.field(goal, "goal", "radius", "positive")
+
+        params = self.robot(self.table(data, "", "robot", False) or {})
+
+        formation = self.table(data, "", "formation", True) or {}
+        self.keys(formation, "formation", _FORMATION_KEYS)
+        leader = self.field(formation, "formation", "leader", "pair")
+        heading = self.field(formation, "formation", "heading", "number")
+        guiders = self.field(formation, "formation", "guiders", "int")
+        if guiders < 2:
+            self.fail("formation.guiders", f"must be an even integer >= 2, got {guiders}")
+        if guiders % 2:
+            self.fail(
+                "formation.guiders",
+                f"must be even (two rows of equal length), got {guiders}; "
+                f"use {guiders - 1} or {guiders + 1}",
+            )
+        robots = resolve_formation(leader, heading, guiders, params)
+        ids = tuple(r.id for r in robots)
+
+        raw_objects = self.tables(data, "objects")
+        if not raw_objects:
+            self.fail("objects", "at least one [[objects]] table is required")
+        objects_in: list[tuple[float, tuple[float, float] | None, float]] = []
+        for i, obj in enumerate(raw_objects):
+            path = f"objects[{i}]"
+            self.keys(obj, path, _OBJECT_KEYS)
+            radius = self.field(obj, path, "radius", "positive")
+            position = self.field(obj, path, "position", "pair", None)
+            mass = self.field(obj, path, "mass", "positive", OBJECT_MASS_DEFAULT)
+            objects_in.append((radius, position, mass))
+
+        obstacles: list[tuple[tuple[float, float], ...]] = []
+        obstacle_keys: list[str] = []
+        for i, obs in enumerate(self.tables(data, "obstacles")):
+            poly, key = self.obstacle(obs, f"obstacles[{i}]", size)
+            obstacles.append(poly)
+            obstacle_keys.append(key)
+
+        faults = self.faults(self.table(data, "", "faults", False) or {}, ids)
+
+        # -- geometry at t = 0 ---------------------------------------------
+        self.check_robots(robots, params, size, guiders)
+        objects = self.place_objects(objects_in, robots, params, leader, heading, guiders, size)
+        for i, poly in enumerate(obstacles):
+            where = f"obstacles[{i}].{obstacle_keys[i]}"
+            for rb in robots:
+                if circle_hits_polygon((rb.x, rb.y), params.radius, poly):
+                    self.fail(
+                        where,
+                        f"overlaps robot {rb.id} at t = 0 (robot at {_pt((rb.x, rb.y))}, "
+                        f"r = {params.radius:g} m); move the obstacle or the formation",
+                    )
+            for ob in objects:
+                if circle_hits_polygon((ob.x, ob.y), ob.radius, poly):
+                    self.fail(
+                        where,
+                        f"overlaps object {ob.id} at t = 0 (object at {_pt((ob.x, ob.y))}, "
+                        f"r = {ob.radius:g} m); move the obstacle or the object",
+                    )
+
+        return Scenario(
+            name=name,
+            source=self.source,
+            description=description,
+            seed=seed,
+            max_time=max_time,
+            size=size,
+            dt=dt,
+            physics_substeps=substeps,
+            goal=goal_pos,
+            goal_radius=goal_radius,
+            robot=params,
+            formation_leader=leader,
+            formation_heading=heading,
+            guiders=guiders,
+            robots=robots,
+            objects=objects,
+            obstacles=tuple(obstacles),
+            faults=faults,
+            text=text,
+            overrides=overrides,
+        )
+
+    def robot(self, table: dict[str, Any]) -> RobotParams:
+        self.keys(table, "robot", tuple(ROBOT_DEFAULTS))
+        values: dict[str, float] = {}
+        for key, default in ROBOT_DEFAULTS.items():
+            if key == "sensor_angles_deg":
+                continue
+            values[key] = self.field(table, "robot", key, "positive", default)
+        angles = cast(tuple[float, ...], ROBOT_DEFAULTS["sensor_angles_deg"])
+        if "sensor_angles_deg" in table:
+            raw = table["sensor_angles_deg"]
+            where = "robot.sensor_angles_deg"
+            if not isinstance(raw, list):
+                self.fail(where, f"expected an array of numbers, got {_describe(raw)}")
+            if not raw:
+                self.fail(where, "must list at least one sensor direction")
+            angles = tuple(self.number(a, f"{where}[{i}]") for i, a in enumerate(raw))
+        return RobotParams(
+            radius=values["radius"],
+            max_speed=values["max_speed"],
+            max_turn_rate=values["max_turn_rate"],
+            max_accel=values["max_accel"],
+            max_turn_accel=values["max_turn_accel"],
+            sensing_range=values["sensing_range"],
+            sensor_angles=tuple(math.radians(a) for a in angles),
+            neighbour_range=values["neighbour_range"],
+            comm_range=values["comm_range"],
+            margin=values["margin"],
+        )
+
+    def obstacle(
+        self, obs: dict[str, Any], path: str, size: tuple[float, float]
+    ) -> tuple[tuple[tuple[float, float], ...], str]:
+        self.keys(obs, path, _OBSTACLE_KEYS)
+        if ("vertices" in obs) == ("box" in obs):
+            self.fail(path, "give exactly one of 'vertices' or 'box'")
+        if "box" in obs:
+            key = "box"
+            where = f"{path}.box"
+            box = self.table(obs, path, "box", True) or {}
+            self.keys(box, where, _BOX_KEYS)
+            center = self.field(box, where, "center", "pair")
+            w, h = self.field(box, where, "size", "pair")
+            if w <= 0 or h <= 0:
+                self.fail(f"{where}.size", f"width and height must be > 0, got {[w, h]}")
+            angle = math.radians(self.field(box, where, "angle_deg", "number", 0.0))
+            poly = box_vertices(center, (w, h), angle)
+        else:
+            key = "vertices"
+            where = f"{path}.vertices"
+            raw = obs["vertices"]
+            if not isinstance(raw, list):
+                self.fail(where, f"expected an array of [x, y] pairs, got {_describe(raw)}")
+            if len(raw) < 3:
+                self.fail(where, f"a polygon needs at least 3 vertices, got {len(raw)}")
+            poly = tuple(self.pair(v, f"{where}[{j}]") for j, v in enumerate(raw))
+            problem = polygon_problem(poly)
+            if problem:
+                self.fail(where, problem)
+        for v in poly:
+            t = _BORDER_TOLERANCE
+            if not (-t <= v[0] <= size[0] + t and -t <= v[1] <= size[1] + t):
+                self.fail(
+                    where,
+                    f"vertex {_pt(v)} lies outside the {size[0]:g} x {size[1]:g} m arena",
+                )
+        return poly, key
+
+    def faults(self, table: dict[str, Any], ids: tuple[str, ...]) -> Faults:
+        self.keys(table, "faults", _FAULT_KEYS)
+        loss = self.field(table, "faults", "radio_loss", "number", 0.0)
+        if not 0 <= loss < 1:
+            self.fail("faults.radio_loss", f"must be in [0, 1) (a probability), got {loss:g}")
+        noise = self.field(table, "faults", "sensor_noise", "non_negative", 0.0)
+        kills: list[KillFault] = []
+        raw = self.get(table, "faults", "kill", False)
+        if raw is not _MISSING:
+            if not isinstance(raw, list):
+                self.fail("faults.kill", f"expected an array of tables, got {_describe(raw)}")
+            seen: dict[str, int] = {}
+            for i, entry in enumerate(raw):
+                path = f"faults.kill[{i}]"
+                if not isinstance(entry, dict):
+                    self.fail(
+                        path, f"expected a table {{robot = ..., at = ...}}, got {_describe(entry)}"
+                    )
+                self.keys(entry, path, _KILL_KEYS)
+                robot = self.field(entry, path, "robot", "str")
+                if robot not in ids:
+                    self.fail(
+                        f"{path}.robot",
+                        f"no robot {robot!r} in this formation (ids: L, P, G1..G{len(ids) - 2})",
+                    )
+                if robot in seen:
+                    self.fail(
+                        f"{path}.robot", f"{robot} is already killed by faults.kill[{seen[robot]}]"
+                    )
+                seen[robot] = i
+                at = self.field(entry, path, "at", "non_negative")
+                kills.append(KillFault(robot=robot, at=at))
+        return Faults(radio_loss=loss, sensor_noise=noise, kill=tuple(kills))
+
+    def check_robots(
+        self, robots: tuple[RobotSpec, ...], params: RobotParams,
+        size: tuple[float, float], guiders: int,
+    ) -> None:
+        r = params.radius
+        for rb in robots:
+            if not (r <= rb.x <= size[0] - r and r <= rb.y <= size[1] - r):
+                self.fail(
+                    "formation.leader",
+                    f"robot {rb.id} would stand at {_pt((rb.x, rb.y))}, not inside the "
+                    f"{size[0]:g} x {size[1]:g} m arena (r = {r:g} m); move the leader "
+                    "or change the heading or the guider count",
+                )
+        for i, a in enumerate(robots):
+            for b in robots[i + 1:]:
+                if math.hypot(a.x - b.x, a.y - b.y) < 2 * r:
+                    self.fail(
+                        "formation.guiders",
+                        f"robots {a.id} and {b.id} overlap at t = 0 with {guiders} guiders; "
+                        "use more guiders",
+                    )
+
+    def place_objects(
+        self,
+        objects_in: list[tuple[float, tuple[float, float] | None, float]],
+        robots: tuple[RobotSpec, ...],
+        params: RobotParams,
+        leader: tuple[float, float],
+        heading: float,
+        guiders: int,
+        size: tuple[float, float],
+    ) -> tuple[ObjectSpec, ...]:
+        r, eps = params.radius, params.margin
+        width = corridor_width(params)
+        for i, (radius, _, _) in enumerate(objects_in):
+            if 2 * radius > width:
+                self.fail(
+                    f"objects[{i}].radius",
+                    f"an object {2 * radius:g} m wide does not fit the corridor between the "
+                    f"rows (inner width 2(2r + eps) - 2r = {width:g} m)",
+                )
+        radii = [o[0] for o in objects_in]
+        behind = chain_offsets(radii, r, eps)
+        defaults = [i for i, o in enumerate(objects_in) if o[1] is None]
+        if defaults:
+            last = max(defaults)
+            need = behind[last] + radii[last] + eps / 2 + r
+            have = pusher_offset(guiders, params)
+            if need > have:
+                n = guiders
+                while pusher_offset(n, params) < need:
+                    n += 2
+                self.fail(
+                    "formation.guiders",
+                    f"{guiders} guiders are too few for the objects: the chain O1..O{last + 1} "
+                    f"of eq. (1) and the pusher need {need:.3f} m behind the leader, but the "
+                    f"pusher stands {have:.3f} m behind it; use at least {n} guiders",
+                )
+        cx, cy = math.cos(heading), math.sin(heading)
+        objects: list[ObjectSpec] = []
+        for i, (radius, position, mass) in enumerate(objects_in):
+            where = f"objects[{i}].position" if position is not None else f"objects[{i}]"
+            if position is None:
+                position = (leader[0] - behind[i] * cx, leader[1] - behind[i] * cy)
+            x, y = position
+            if not (radius <= x <= size[0] - radius and radius <= y <= size[1] - radius):
+                self.fail(
+                    where,
+                    f"O{i + 1} at {_pt(position)} (r = {radius:g} m) is not inside the "
+                    f"{size[0]:g} x {size[1]:g} m arena",
+                )
+            for rb in robots:
+                if math.hypot(x - rb.x, y - rb.y) < radius + r:
+                    self.fail(where, f"O{i + 1} at {_pt(position)} overlaps robot {rb.id} at t = 0")
+            for ob in objects:
+                if math.hypot(x - ob.x, y - ob.y) < radius + ob.radius:
+                    self.fail(where, f"O{i + 1} at {_pt(position)} overlaps {ob.id} at t = 0")
+            objects.append(ObjectSpec(id=f"O{i + 1}", radius=radius, x=x, y=y, mass=mass))
+        return tuple(objects)
+
+
+# ---------------------------------------------------------------------------
+# Geometry (pure functions, also useful to the world server and tests)
+
+
+def row_spacing(params: RobotParams) -> float:
+    """Centre spacing along a row and from the leader to each head: 2 r + epsilon (eq. (8))."""
+    return 2 * params.radius + params.margin
+
+
+def corridor_width(params: RobotParams) -> float:
+    """Free width between the rows' inner surfaces, m: 2 (2 r + epsilon) - 2 r."""
+    return 2 * row_spacing(params) - 2 * params.radius
+
+
+def pusher_offset(guiders: int, params: RobotParams) -> float:
+    """Distance from the leader back to the pusher along the axis, m: (n/2 - 1)(2 r + eps)."""
+    return (guiders // 2 - 1) * row_spacing(params)
+
+
+def chain_offsets(radii: Sequence[float], r: float, eps: float) -> list[float]:
+    """Distance behind the leader of each object's default centre (eq. (1) with eps / 2 gaps)."""
+    out: list[float] = []
+    for i, ri in enumerate(radii):
+        prev = out[-1] + radii[i - 1] if out else r
+        out.append(prev + ri + eps / 2)
+    return out
+
+
+def resolve_formation(
+    leader: tuple[float, float], heading: float, guiders: int, params: RobotParams
+) -> tuple[RobotSpec, ...]:
+    """Initial poses of L, P, G1..Gn in that order (the format page's prepared formation).
+
+    Heads stand at the reference points of eq. (8), p1 on the leader's right
+    (row 1) and p2 on its left (row 2); each row runs back along -heading at
+    spacing 2 r + epsilon; the pusher stands at the midpoint of the two tails.
+    """
+    s = row_spacing(params)
+    h = heading
+    back = (-math.cos(h), -math.sin(h))
+    p1 = (leader[0] + s * math.cos(h - math.pi / 2), leader[1] + s * math.sin(h - math.pi / 2))
+    p2 = (leader[0] + s * math.cos(h + math.pi / 2), leader[1] + s * math.sin(h + math.pi / 2))
+    m = guiders // 2
+    rows: list[RobotSpec] = []
+    for row, head, first in ((1, p1, 1), (2, p2, m + 1)):
+        for rank in range(m):
+            rows.append(RobotSpec(
+                id=f"G{first + rank}", role="guider", row=row, rank=rank,
+                x=head[0] + rank * s * back[0], y=head[1] + rank * s * back[1], theta=h,
+            ))
+    tail1, tail2 = rows[m - 1], rows[-1]
+    lead = RobotSpec("L", "leader", 0, 0, leader[0], leader[1], h)
+    push = RobotSpec(
+        "P", "pusher", 0, 0, (tail1.x + tail2.x) / 2, (tail1.y + tail2.y) / 2, h
+    )
+    return (lead, push, *rows)
+
+
+def box_vertices(
+    center: tuple[float, float], size: tuple[float, float], angle: float
+) -> tuple[tuple[float, float], ...]:
+    """A ``size = [w, h]`` rectangle rotated by ``angle`` rad, counter-clockwise vertices."""
+    c, s = math.cos(angle), math.sin(angle)
+    hw, hh = size[0] / 2, size[1] / 2
+    corners = ((-hw, -hh), (hw, -hh), (hw, hh), (-hw, hh))
+    return tuple((center[0] + c * x - s * y, center[1] + s * x + c * y) for x, y in corners)
+
+
+def _cross(o: Sequence[float], a: Sequence[float], b: Sequence[float]) -> float:
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+def polygon_problem(poly: Sequence[tuple[float, float]]) -> str | None:
+    """Why ``poly`` is not a strictly convex counter-clockwise simple polygon, or ``None``."""
+    n = len(poly)
+    turns: list[float] = []
+    for i in range(n):
+        a, b, c = poly[i - 1], poly[i], poly[(i + 1) % n]
+        if a == b:
+            return f"vertices {(i - 1) % n} and {i} coincide"
+        turns.append(_cross(a, b, c))
+    if all(t < 0 for t in turns):
+        return "the vertices run clockwise; list them counter-clockwise"
+    for i, t in enumerate(turns):
+        if t == 0:
+            return f"vertex {i} {_pt(poly[i])} lies on the line of its neighbours; remove it"
+    if not all(t > 0 for t in turns):
+        bad = next(i for i, t in enumerate(turns) if t < 0)
+        return (
+            f"the polygon is concave (or clockwise) at vertex {bad} {_pt(poly[bad])}; "
+            "obstacles must be convex and counter-clockwise: split it into convex parts"
+        )
+    winding = 0.0
+    for i in range(n):
+        a, b, c = poly[i - 1], poly[i], poly[(i + 1) % n]
+        e1 = (b[0] - a[0], b[1] - a[1])
+        e2 = (c[0] - b[0], c[1] - b[1])
+        winding += math.atan2(e1[0] * e2[1] - e1[1] * e2[0], e1[0] * e2[0] + e1[1] * e2[1])
+    if winding > 3 * math.pi:
+        return "the polygon crosses itself; list the vertices in order around it"
+    return None
+
+
+def _segment_distance(p: Sequence[float], a: Sequence[float], b: Sequence[float]) -> float:
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    t = ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / (dx * dx + dy * dy)
+    t = min(1.0, max(0.0, t))
+    return math.hypot(p[0] - (a[0] + t * dx), p[1] - (a[1] + t * dy))
+
+
+def circle_hits_polygon(
+    center: tuple[float, float], radius: float, poly: Sequence[tuple[float, float]]
+) -> bool:
+    """Whether a disc overlaps a convex counter-clockwise polygon (touching is not overlap)."""
+    inside = True
+    for i in range(len(poly)):
+        a, b = poly[i], poly[(i + 1) % len(poly)]
+        if _segment_distance(center, a, b) < radius:
+            return True
+        if _cross(a, b, center) <= 0:
+            inside = False
+    return inside
