@@ -189,7 +189,13 @@ def load_scenario_text(
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(source, "toml", str(exc)) from None
+        message = str(exc)
+        if message.endswith("(at end of document)"):
+            # tomllib gives no position at the end; say where the end is.
+            line = text.count("\n") + 1
+            column = len(text) - text.rfind("\n")
+            message = message[: -1] + f", line {line}, column {column})"
+        raise ScenarioError(source, "toml", message) from None
     items: tuple[tuple[str, object], ...] = ()
     if overrides:
         data = apply_overrides(data, dict(overrides), source=source)
@@ -348,18 +354,21 @@ class _Builder:
                     f"unknown field{hint} (known here: {', '.join(known)})",
                 )
 
-    def get(self, table: Mapping[str, object], path: str, key: str, required: bool) -> Any:
+    def get(
+        self, table: Mapping[str, object], path: str, key: str, required: bool,
+        what: str = "field",
+    ) -> Any:
         if key in table:
             return table[key]
         if required:
-            where = f"[{path}]" if path else "the top level"
-            self.fail(_join(path, key), f"missing required field (in {where})")
+            where = f"in [{path}]" if path else "at the top level"
+            self.fail(_join(path, key), f"missing required {what} ({where})")
         return _MISSING
 
     def table(
         self, parent: Mapping[str, object], path: str, key: str, required: bool
     ) -> dict[str, Any] | None:
-        value = self.get(parent, path, key, required)
+        value = self.get(parent, path, key, required, f"table [{_join(path, key)}]")
         if value is _MISSING:
             return None
         if not isinstance(value, dict):
@@ -495,6 +504,13 @@ class _Builder:
                 "formation.guiders",
                 f"must be even (two rows of equal length), got {guiders}; "
                 f"use {guiders - 1} or {guiders + 1}",
+            )
+        length = pusher_offset(guiders, params)
+        if length > math.hypot(*size):
+            self.fail(
+                "formation.guiders",
+                f"rows of {guiders // 2} robots at {row_spacing(params):g} m spacing are "
+                f"{length:g} m long, longer than the arena",
             )
         robots = resolve_formation(leader, heading, guiders, params)
         ids = tuple(r.id for r in robots)
