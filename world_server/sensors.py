@@ -18,11 +18,18 @@ from collections.abc import Sequence
 import numpy as np
 
 _TAU = 2.0 * np.pi
+#: Tolerance on the segment parameter u (dimensionless), see RangeRing.read.
+_U_SLACK = 1e-12
 
 
 def wrap_angle(a: np.ndarray) -> np.ndarray:
-    """Wrap angles (rad) to (-pi, pi]; ``-pi`` maps to ``+pi`` as the contract says."""
-    return np.pi - np.mod(np.pi - a, _TAU)
+    """Wrap angles (rad) to (-pi, pi]; ``-pi`` maps to ``+pi`` as the contract says.
+
+    Angles already in range come back bit for bit (the modulo would round them).
+    """
+    inside = (a > -np.pi) & (a <= np.pi)
+    out: np.ndarray = np.where(inside, a, np.pi - np.mod(np.pi - a, _TAU))
+    return out
 
 
 def static_segments(
@@ -111,8 +118,10 @@ class RangeRing:
                 t = t_num / denom
                 u = u_num / denom
             # A ray parallel to a segment (denom 0) gives inf/nan and fails these tests;
-            # it meets the segment's neighbours at the shared end point instead.
-            hit = (t >= 0.0) & (u >= 0.0) & (u <= 1.0)
+            # it meets the segment's neighbours at the shared end point instead. The
+            # slack on u keeps a ray through a vertex from slipping between the two
+            # edges by rounding.
+            hit = (t >= 0.0) & (u >= -_U_SLACK) & (u <= 1.0 + _U_SLACK)
             best = np.minimum(best, np.where(hit, t, np.inf).min(axis=2))
 
         # Circles: other robots and objects. |c + t d - q|^2 = R^2 with w = q - c:

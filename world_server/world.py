@@ -53,6 +53,10 @@ ROBOT_DRIVE_TORQUE = 5.0
 #: Surface (Coulomb) friction of each shape; Chipmunk multiplies the two of a
 #: contact, so every contact has mu = 0.25 (plastic on plastic or cardboard).
 SURFACE_FRICTION = 0.5
+#: Overlap, m, that Chipmunk leaves uncorrected between touching shapes. Its
+#: default of 0.1 assumes pixels; half a millimetre is below anything a range
+#: sensor here resolves, and keeps contacts from jittering.
+COLLISION_SLOP = 5e-4
 #: Collision solver iterations per substep. Chipmunk's default of 10 is enough
 #: for the few simultaneous contacts of a formation at 10 substeps per tick.
 SOLVER_ITERATIONS = 10
@@ -111,6 +115,7 @@ class World:
         space = pymunk.Space()
         space.iterations = SOLVER_ITERATIONS
         space.gravity = (0.0, 0.0)
+        space.collision_slop = COLLISION_SLOP
         self._space = space
         static = space.static_body
 
