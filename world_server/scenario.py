@@ -2,8 +2,12 @@
 
 :func:`load_scenario` reads a TOML file (or a built-in scenario by name),
 validates it, resolves the prepared formation into initial poses and returns
-a :class:`Scenario`. A bad file raises :class:`ScenarioError` with the file,
-the field and the problem; the CLI turns that into exit status 2.
+a :class:`Scenario`; :func:`load_scenario_text` does the same from a string,
+and :func:`apply_overrides` sets dotted-path fields (``"formation.guiders"``)
+in the parsed TOML before validation, for parameter sweeps. A bad file raises
+:class:`ScenarioError` with the file, the field and the problem (the first
+one found); the CLI turns that into one line and exit status 2.
+``docs/scenarios.md`` lists the defaults and the rules the loader adds.
 
 Defaults the format leaves to the project (``[robot]`` and the formation's
 spacing) live in :data:`ROBOT_DEFAULTS` and :data:`ROW_SPACING_GAP`, with the
@@ -249,22 +253,26 @@ def apply_overrides(
         node: Any = out
         for i, part in enumerate(parts):
             last = i == len(parts) - 1
-            where = path if last else _format_parts(parts[: i + 1])
+            parent = _format_parts(parts[:i])
             fresh: Any = None if last else ([] if isinstance(parts[i + 1], int) else {})
             if isinstance(part, str):
                 if not isinstance(node, dict):
-                    raise ScenarioError(source, path, f"{where}: the parent is not a table")
+                    raise ScenarioError(
+                        source, path, f"{parent} is not a table (it is {_describe(node)})"
+                    )
                 if last:
                     node[part] = _plain(value)
                 else:
                     node = node.setdefault(part, fresh)
             else:
                 if not isinstance(node, list):
-                    raise ScenarioError(source, path, f"{where}: the parent is not an array")
+                    raise ScenarioError(
+                        source, path, f"{parent} is not an array (it is {_describe(node)})"
+                    )
                 if part > len(node):
                     raise ScenarioError(
                         source, path,
-                        f"index {part} is past the end (the array has {len(node)} entries)",
+                        f"index {part} is past the end of {parent} ({len(node)} entries)",
                     )
                 if part == len(node):
                     node.append(fresh)
@@ -720,6 +728,12 @@ class _Builder:
                     f"objects[{i}].radius",
                     f"an object {2 * radius:g} m wide does not fit the corridor between the "
                     f"rows (inner width 2(2r + eps) - 2r = {width:g} m)",
+                )
+            if 2 * radius <= eps:
+                self.fail(
+                    f"objects[{i}].radius",
+                    f"an object {2 * radius:g} m wide slips through the {eps:g} m gaps "
+                    "(robot.margin) between the guiders of a row",
                 )
         radii = [o[0] for o in objects_in]
         behind = chain_offsets(radii, r, eps)

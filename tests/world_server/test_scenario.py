@@ -385,6 +385,8 @@ BAD_CASES = [
      "obstacles[0].vertices[1]", "finite"),
     ("object-too-wide", BASE.replace("radius = 0.14", "radius = 0.16"), "objects[0].radius",
      "corridor"),
+    ("object-too-small", BASE.replace("radius = 0.14", "radius = 0.02"), "objects[0].radius",
+     "slips through"),
     ("objects-do-not-fit", BASE.replace("guiders = 14", "guiders = 6"), "formation.guiders",
      "at least 10 guiders"),
     ("no-objects", BASE.split("[[objects]]")[0], "objects", "at least one"),
