@@ -1,0 +1,584 @@
+"""Reading a run record (``world_server.recorder`` writes it).
+
+:func:`read_record` reads the file chunk by chunk, in file order, without the
+summary section, so a record whose writer was killed reads back up to its
+last complete chunk; ``Record.damage`` then says where and why reading
+stopped. :func:`recompute_hash` gives the run's ``trajectory_sha256`` from the
+recorded poses.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import struct
+from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from mcap.exceptions import McapError
+from mcap.records import Attachment, Channel, Chunk, Footer, Message, Metadata
+from mcap.stream_reader import StreamReader, breakup_chunk
+
+from world_server import recorder as rec
+from world_server.recorder import SceneGeometry, scene_geometry
+from world_server.trajhash import TrajectoryHash
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+#: A record larger than this is refused as corrupt rather than loaded, bytes.
+RECORD_SIZE_LIMIT = 1 << 30
+
+
+class RecordError(Exception):
+    """A file that is not a readable run record; ``str()`` is the user message."""
+
+
+@dataclass(frozen=True, slots=True)
+class Event:
+    time: float
+    """Simulated seconds."""
+    kind: str
+    """``state``, ``order``, ``kill``, ``drop``, ``success``..."""
+    fields: Mapping[str, Any]
+
+
+@dataclass(frozen=True)
+class Record:
+    """Everything a run record holds, as arrays over its T readable ticks."""
+
+    path: Path
+    scenario_name: str
+    scenario_text: str
+    robot_ids: tuple[str, ...]
+    roles: tuple[str, ...]
+    """Per robot: ``leader``, ``pusher`` or ``guider``."""
+    object_ids: tuple[str, ...]
+    ticks: np.ndarray
+    """(T,) int64 tick indices."""
+    times: np.ndarray
+    """(T,) float64 simulated seconds at the end of each tick."""
+    robot_poses: np.ndarray
+    """(T, N, 3) float64 x, y, theta (m, rad), exactly as the world had them."""
+    object_poses: np.ndarray
+    """(T, M, 3) float64."""
+    states: tuple[tuple[str, ...], ...]
+    """Per tick, per robot: its FSM state."""
+    commands: np.ndarray
+    """(T, N, 2) float64 applied (v, omega)."""
+    radio: tuple[tuple[tuple[str, Mapping[str, Any]], ...], ...]
+    """Per tick: every (sender, payload) sent that tick."""
+    events: tuple[Event, ...]
+    summary: Mapping[str, Any] | None
+    """The world's summary; None if the run's end is not in the file."""
+    recorded_hash: str | None
+    """``trajectory_sha256`` the recorder computed while writing; None if cut short."""
+    chunks_read: int
+    """Complete chunks read."""
+    damage: str | None
+    """Why reading stopped early (a truncated or corrupt file); None if the file is whole."""
+    bytes_read: int
+    file_size: int
+
+    @property
+    def n_ticks(self) -> int:
+        return int(self.times.shape[0])
+
+    @property
+    def duration(self) -> float:
+        """Simulated seconds covered by the readable ticks."""
+        return float(self.times[-1]) if self.n_ticks else 0.0
+
+    @property
+    def complete(self) -> bool:
+        return self.damage is None and self.summary is not None
+
+    @cached_property
+    def geometry(self) -> SceneGeometry:
+        return scene_geometry(self.scenario_text, self.robot_ids, self.roles, str(self.path))
+
+    def index_at(self, time: float) -> int:
+        """Index of the last tick at or before ``time`` (the first tick if earlier)."""
+        if not self.n_ticks:
+            raise IndexError("the record holds no ticks")
+        i = int(np.searchsorted(self.times, time, side="right")) - 1
+        return min(max(i, 0), self.n_ticks - 1)
+
+
+def _describe(exc: BaseException) -> str:
+    name = type(exc).__name__
+    text = str(exc)
+    return f"{name}: {text}" if text else name
+
+
+def read_record(path: str | Path) -> Record:
+    """Read a run record; tolerates a truncated or damaged tail.
+
+    Raises ``FileNotFoundError`` for a missing file and :class:`RecordError`
+    for a file that is not an MCAP or holds no run start.
+    """
+    path = Path(path)
+    size = path.stat().st_size
+    with open(path, "rb") as f:
+        if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+            raise RecordError(f"{path}: not an MCAP file (bad magic)")
+        f.seek(0)
+        return _read(path, size, f)
+
+
+def _read(path: Path, size: int, f: Any) -> Record:
+    topics: dict[int, str] = {}
+    start: dict[str, Any] | None = None
+    ticks: list[dict[str, Any]] = []
+    events: list[Event] = []
+    closing: dict[str, Any] | None = None
+    chunks = 0
+    damage: str | None = None
+    footer = False
+    good_until = 0
+
+    def on_message(m: Message) -> None:
+        nonlocal start, closing
+        topic = topics.get(m.channel_id)
+        if topic is None or not topic.startswith("/swarm/"):
+            return
+        body = json.loads(m.data)
+        if topic == rec.TOPIC_TICK:
+            ticks.append(body)
+        elif topic == rec.TOPIC_EVENT:
+            fields = {k: v for k, v in body.items() if k not in ("time", "kind")}
+            events.append(Event(float(body["time"]), str(body["kind"]), fields))
+        elif topic == rec.TOPIC_START and start is None:
+            start = body
+        elif topic == rec.TOPIC_SUMMARY:
+            closing = body
+
+    def on_record(r: Any) -> None:
+        nonlocal start
+        if isinstance(r, Channel):
+            topics[r.id] = r.topic
+        elif isinstance(r, Message):
+            on_message(r)
+        elif isinstance(r, Metadata) and r.name == rec.METADATA_START and start is None:
+            md = r.metadata
+            start = {
+                "format": int(md.get("format", "1")),
+                "name": md.get("name", ""),
+                "scenario": None,
+                "robot_ids": json.loads(md.get("robot_ids", "[]")),
+                "roles": json.loads(md.get("roles", "[]")),
+                "object_ids": json.loads(md.get("object_ids", "[]")),
+            }
+
+    scenario_attachment: str | None = None
+    reader = StreamReader(f, emit_chunks=True, record_size_limit=RECORD_SIZE_LIMIT)
+    it = iter(reader.records)
+    while True:
+        try:
+            r = next(it)
+        except StopIteration:
+            break
+        except (McapError, struct.error, ValueError, OSError, MemoryError) as exc:
+            damage = (
+                f"unreadable after byte {good_until} of {size} ({_describe(exc)}); "
+                f"{chunks} complete chunk(s) read"
+            )
+            break
+        try:
+            if isinstance(r, Chunk):
+                inner = breakup_chunk(r, validate_crc=True)
+                for x in inner:
+                    on_record(x)
+                chunks += 1
+            else:
+                if isinstance(r, Attachment) and r.name == rec.ATTACHMENT_SCENARIO:
+                    scenario_attachment = r.data.decode("utf-8", errors="replace")
+                elif isinstance(r, Footer):
+                    footer = True
+                else:
+                    on_record(r)
+        except (McapError, struct.error, ValueError, KeyError, TypeError) as exc:
+            damage = (
+                f"chunk {chunks + 1} after byte {good_until} of {size} is corrupt "
+                f"({_describe(exc)}); {chunks} complete chunk(s) read"
+            )
+            break
+        good_until = f.tell()
+    if damage is None and not footer:
+        damage = f"file ends without its summary section after {chunks} chunk(s)"
+
+    if start is None:
+        raise RecordError(f"{path}: an MCAP file, but no swarm run start in it")
+    if int(start.get("format", 1)) > rec.RECORD_FORMAT:
+        raise RecordError(
+            f"{path}: record format {start['format']} is newer than this reader "
+            f"({rec.RECORD_FORMAT}); update swarm-transport"
+        )
+    text = start.get("scenario") or scenario_attachment or ""
+    robot_ids = tuple(start.get("robot_ids", ()))
+    object_ids = tuple(start.get("object_ids", ()))
+    n, m = len(robot_ids), len(object_ids)
+
+    t_count = len(ticks)
+    robots = np.empty((t_count, n, 3), dtype=np.float64)
+    objects = np.empty((t_count, m, 3), dtype=np.float64)
+    commands = np.empty((t_count, n, 2), dtype=np.float64)
+    for k, body in enumerate(ticks):
+        try:
+            robots[k] = np.array(body["robots"], dtype=np.float64).reshape(n, 3)
+            objects[k] = np.array(body["objects"], dtype=np.float64).reshape(m, 3)
+            commands[k] = np.array(body["commands"], dtype=np.float64).reshape(n, 2)
+        except (KeyError, ValueError, TypeError) as exc:
+            damage = damage or f"tick {body.get('tick', k)} is malformed ({_describe(exc)})"
+            t_count = k
+            break
+    ticks = ticks[:t_count]
+    summary = closing.get("summary") if closing else None
+    return Record(
+        path=path,
+        scenario_name=str(start.get("name", "")),
+        scenario_text=text,
+        robot_ids=robot_ids,
+        roles=tuple(start.get("roles", ())),
+        object_ids=object_ids,
+        ticks=np.array([int(b["tick"]) for b in ticks], dtype=np.int64),
+        times=np.array([float(b["time"]) for b in ticks], dtype=np.float64),
+        robot_poses=robots[:t_count],
+        object_poses=objects[:t_count],
+        states=tuple(tuple(b.get("states", ())) for b in ticks),
+        commands=commands[:t_count],
+        radio=tuple(tuple((str(s), p) for s, p in b.get("radio", ())) for b in ticks),
+        events=tuple(events),
+        summary=summary if isinstance(summary, dict) else None,
+        recorded_hash=closing.get("trajectory_sha256") if closing else None,
+        chunks_read=chunks,
+        damage=damage,
+        bytes_read=good_until,
+        file_size=size,
+    )
+
+
+def recompute_hash(record: Record) -> str:
+    """``trajectory_sha256`` over the record's ticks (see ``world_server.trajhash``)."""
+    h = TrajectoryHash()
+    for k in range(record.n_ticks):
+        h.update(record.robot_poses[k], record.object_poses[k])
+    return h.hexdigest()
+
+
+def load(path: str) -> tuple[Record | None, str | None]:
+    """For the subcommands: the record, or a one-line user message if it cannot be read."""
+    try:
+        return read_record(path), None
+    except FileNotFoundError:
+        return None, f"{path}: no such file"
+    except IsADirectoryError:
+        return None, f"{path}: is a directory, not a record"
+    except PermissionError:
+        return None, f"{path}: permission denied"
+    except RecordError as exc:
+        return None, str(exc)
+
+
+# ---------------------------------------------------------------------------
+# A fake run, for tests and for looking at the pictures before the controllers
+# exist. It imitates the paper's circular shift (Sec. V, Fig. 5) kinematically:
+# the leader steps forward by one spacing, both rows' tail guiders follow the
+# outside of their row (following-in-contact) and curve in beside the leader
+# (lining-up), the pusher closes up behind the objects (pushing). No physics.
+
+DEMO_SCENARIO = """\
+format = 1
+name = "demo-two-rows"
+description = "Synthetic record: a kinematic imitation of the circular shift"
+max_time = 300.0
+
+[world]
+size = [7.0, 2.0]
+dt = 0.05
+
+[goal]
+position = [6.3, 1.0]
+radius = 0.4
+
+[robot]
+radius = 0.10
+margin = 0.05
+
+[formation]
+leader = [2.0, 1.0]
+heading = 0.0
+guiders = 10
+
+[[objects]]
+radius = 0.14
+
+[[objects]]
+radius = 0.12
+
+[[obstacles]]
+box = { center = [4.6, 0.2], size = [1.0, 0.3] }
+"""
+
+
+@dataclass(frozen=True)
+class DemoRun:
+    """A fake run, as the world loop would hand it to its sinks."""
+
+    scenario_text: str
+    name: str
+    robot_ids: tuple[str, ...]
+    roles: tuple[str, ...]
+    object_ids: tuple[str, ...]
+    frames: tuple[Any, ...]
+    """TickFrames, in tick order."""
+    events: tuple[tuple[int, float, str, dict[str, Any]], ...]
+    """(tick, time, kind, fields) the world loop reports, each right after that tick."""
+    summary: dict[str, Any]
+
+
+def _resample(points: list[tuple[float, float]], step: float) -> list[tuple[float, float]]:
+    """Points every ``step`` m of arc length along a dense polyline, its first point left out."""
+    pts = np.asarray(points, dtype=np.float64)
+    seg = np.hypot(*np.diff(pts, axis=0).T)
+    arc = np.concatenate([[0.0], np.cumsum(seg)])
+    n = max(1, int(round(arc[-1] / step)))
+    at = np.linspace(0.0, arc[-1], n + 1)[1:]
+    return list(zip(np.interp(at, arc, pts[:, 0]), np.interp(at, arc, pts[:, 1]), strict=True))
+
+
+def demo_run(
+    cycles: int = 19, guiders: int = 10, dt: float = 0.05, kill: str | None = None
+) -> DemoRun:
+    """The fake run: ``cycles`` shifts of the formation. ``kill`` names a guider
+    that dies (state ``dead``, its body stays put) during the second cycle; it
+    must not be a row's tail then (G3 is safe)."""
+    from world_server.sink import TickFrame
+
+    r, eps, speed = 0.10, 0.05, 0.25
+    radii = (0.14, 0.12)
+    s = 2 * r + eps
+    step = speed * dt
+    m = guiders // 2
+    x0, y0 = 2.0, 1.0
+    rows = {1: [f"G{k + 1}" for k in range(m)], 2: [f"G{m + k + 1}" for k in range(m)]}
+    sign = {1: -1.0, 2: 1.0}  # row 1 on the leader's right (-y), row 2 on its left
+    ids = ("L", "P", *rows[1], *rows[2])
+    roles = ("leader", "pusher", *(["guider"] * guiders))
+    index = {rid: i for i, rid in enumerate(ids)}
+    pose = np.zeros((len(ids), 3))
+    pose[0] = (x0, y0, 0.0)
+    pose[1] = (x0 - (m - 1) * s, y0, 0.0)
+    for row in (1, 2):
+        for k, g in enumerate(rows[row]):
+            pose[index[g]] = (x0 - k * s, y0 + sign[row] * s, 0.0)
+    gap = eps / 2
+    o1 = r + radii[0] + gap
+    obj = np.array([[x0 - o1, y0, 0.0], [x0 - o1 - radii[0] - radii[1] - gap, y0, 0.0]])
+    states = ["stop"] * len(ids)
+    frames: list[Any] = []
+    events: list[tuple[int, float, str, dict[str, Any]]] = []
+    dead: set[str] = set()
+
+    def now() -> float:
+        return round((len(frames) + 1) * dt, 9)
+
+    def emit(cmds: np.ndarray, radio: list[tuple[str, dict[str, Any]]]) -> None:
+        frames.append(
+            TickFrame(
+                tick=len(frames),
+                time=now(),
+                robot_poses=pose.copy(),
+                object_poses=obj.copy(),
+                states=tuple(states),
+                commands=cmds,
+                radio=tuple(radio),
+            )
+        )
+
+    def leader_says() -> tuple[str, dict[str, Any]]:
+        return ("L", {"kind": "leader", "gamma": 0.0, "phi": 0.0, "state": states[0]})
+
+    def trip(g: int, row: int, target_x: float) -> tuple[list[np.ndarray], int]:
+        """A tail guider's poses round its row to the slot beside the leader at
+        ``target_x``, and the index where lining-up starts."""
+        xa, ya = pose[g][0], pose[g][1]
+        sg = sign[row]
+        lane, slot = y0 + sg * 2 * s, y0 + sg * s
+        # out round the tail: a quarter circle onto the outer lane, heading +x at its end
+        out = [
+            (
+                xa + s + s * math.cos(math.pi - sg * math.pi / 2 * u),
+                ya + s * math.sin(math.pi - sg * math.pi / 2 * u),
+            )
+            for u in np.linspace(0.0, 1.0, 60)
+        ]
+        out.append((target_x - s, lane))
+        follow = _resample(out, step)
+        c = (
+            (target_x - s, lane),
+            (target_x - 0.45 * s, lane),
+            (target_x - 0.5 * s, slot),
+            (target_x, slot),
+        )
+        land = [
+            tuple(
+                (1 - u) ** 3 * c[0][d]
+                + 3 * (1 - u) ** 2 * u * c[1][d]
+                + 3 * (1 - u) * u**2 * c[2][d]
+                + u**3 * c[3][d]
+                for d in (0, 1)
+            )
+            for u in np.linspace(0.0, 1.0, 80)
+        ]
+        landing = _resample(land, step)  # a cubic landing, tangent to +x like the VEDF's
+        poses = []
+        prev = (xa, ya)
+        for p in follow + landing:
+            poses.append(np.array([p[0], p[1], math.atan2(p[1] - prev[1], p[0] - prev[0])]))
+            prev = p
+        poses[-1][2] = 0.0
+        return poses, len(follow)
+
+    for cyc in range(cycles):
+        # The leader has guiders on both sides (E1^L): it moves on by one spacing.
+        states[0] = "moving-to-the-goal"
+        n = int(round(s / step))
+        for _ in range(n):
+            cmds = np.zeros((len(ids), 2))
+            cmds[0] = (speed, 0.0)
+            pose[0][0] += s / n
+            emit(cmds, [leader_says()])
+        states[0] = "stop"
+        target = float(pose[0][0])
+        # Nothing beside it now (E2^L): it orders both tails to follow their rows (E1^G).
+        tails = []
+        for row in (1, 2):
+            while rows[row][-1] in dead:
+                rows[row].pop()
+            tail = rows[row][-1]
+            path, lining = trip(index[tail], row, target)
+            tails.append((row, tail, path, lining))
+            events.append(
+                (
+                    len(frames),
+                    now(),
+                    "order",
+                    {"from": "L", "to": tail, "state": "following-in-contact"},
+                )
+            )
+            states[index[tail]] = "following-in-contact"
+        p_start = float(pose[1][0])
+        for k in range(max(len(p) for _, _, p, _ in tails)):
+            cmds = np.zeros((len(ids), 2))
+            radio = [leader_says()]
+            for _, tail, path, lining in tails:
+                i = index[tail]
+                if k == lining:  # near p1 / p2 (E2^G): the leader orders lining-up
+                    states[i] = "lining-up"
+                    events.append(
+                        (
+                            len(frames),
+                            now(),
+                            "order",
+                            {"from": "L", "to": tail, "state": "lining-up"},
+                        )
+                    )
+                    radio.append(("L", {"kind": "order", "to": tail, "state": "lining-up"}))
+                if k < len(path):
+                    d = path[k] - pose[i]
+                    pose[i] = path[k]
+                    cmds[i] = (math.hypot(d[0], d[1]) / dt, math.remainder(d[2], math.tau) / dt)
+                else:
+                    states[i] = "stop"
+            # The pusher's sides opened when the tails left (E2^P): it pushes one spacing.
+            if pose[1][0] < p_start + s - 1e-9:
+                states[1] = "pushing"
+                dx = min(step, p_start + s - pose[1][0])
+                pose[1][0] += dx
+                cmds[1] = (dx / dt, 0.0)
+                old = obj[:, 0].copy()
+                obj[1, 0] = max(obj[1, 0], pose[1][0] + r + radii[1] + gap)
+                obj[0, 0] = max(obj[0, 0], obj[1, 0] + radii[0] + radii[1] + gap)
+                obj[:, 2] -= (obj[:, 0] - old) / np.array(radii)  # rolling
+            else:
+                states[1] = "stop"
+            if kill is not None and cyc == 1 and k == 10 and kill not in dead:
+                dead.add(kill)
+                states[index[kill]] = "dead"
+                events.append((len(frames), now(), "kill", {"robot": kill}))
+            emit(cmds, radio)
+        for row, tail, _, _ in tails:
+            states[index[tail]] = "stop"
+            rows[row].remove(tail)
+            rows[row].insert(0, tail)
+        states[1] = "stop"
+    t_end = frames[-1].time
+    events.append((len(frames) - 1, t_end, "success", {"objects_in_goal": len(obj)}))
+    h = TrajectoryHash()
+    for f in frames:
+        h.update(f.robot_poses, f.object_poses)
+    summary = {
+        "success": True,
+        "reason": "every object within the goal radius",
+        "time": t_end,
+        "ticks": len(frames),
+        "trajectory_sha256": h.hexdigest(),
+        "drops": {"malformed": 0, "stale": 3},
+    }
+    return DemoRun(
+        DEMO_SCENARIO,
+        "demo-two-rows",
+        ids,
+        roles,
+        ("O1", "O2"),
+        tuple(frames),
+        tuple(events),
+        summary,
+    )
+
+
+def feed(sink: Any, run: DemoRun, *, close: bool = True) -> None:
+    """Hand ``run`` to a sink (a recorder, a live view) as the world loop would."""
+    sink.start(run.scenario_text, run.name, run.robot_ids, run.roles, run.object_ids)
+    pending = list(run.events)
+    for f in run.frames:
+        sink.tick(f)
+        while pending and pending[0][0] <= f.tick:
+            _, t, kind, fields = pending.pop(0)
+            sink.event(t, kind, fields)
+    for _, t, kind, fields in pending:
+        sink.event(t, kind, fields)
+    if close:
+        sink.close(run.summary)
+
+
+def write_demo_record(path: str | Path, **kwargs: Any) -> DemoRun:
+    """Write :func:`demo_run` through the real recorder; returns the run written."""
+    from world_server.recorder import McapRecorder
+
+    run = demo_run(**kwargs)
+    feed(McapRecorder(path), run)
+    return run
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m swarm_tools.record demo OUT.mcap``: write the fake run, to look at."""
+    import argparse
+
+    p = argparse.ArgumentParser(prog="python -m swarm_tools.record")
+    p.add_argument("what", choices=["demo"])
+    p.add_argument("out")
+    p.add_argument("--cycles", type=int, default=19)
+    p.add_argument("--kill", default=None, metavar="GUIDER")
+    a = p.parse_args(argv)
+    run = write_demo_record(a.out, cycles=a.cycles, kill=a.kill)
+    print(f"{a.out}: {len(run.frames)} ticks, {run.frames[-1].time:.2f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
