@@ -11,7 +11,8 @@ one found); the CLI turns that into one line and exit status 2.
 
 Defaults the format leaves to the project (``[robot]`` and the formation's
 spacing) live in :data:`ROBOT_DEFAULTS` and :data:`ROW_SPACING_GAP`, with the
-reason for each value.
+reason for each value. The one optional field the project adds to the format,
+``formation.spacing``, is read here too (see ``docs/scenarios.md``).
 """
 
 from __future__ import annotations
@@ -46,8 +47,10 @@ ROBOT_DEFAULTS: dict[str, float | tuple[float, ...]] = {
     "margin": 0.05,  # epsilon of eqs. (1), (8); gap smaller than any object
 }
 
-#: Gap between neighbouring guiders of a row at t = 0 is epsilon, so the
-#: centre spacing is 2 r + epsilon: no object of radius > epsilon / 2 slips through.
+#: By default the gap between neighbouring guiders of a row at t = 0 is epsilon,
+#: so the centre spacing is 2 r + epsilon: no object of radius > epsilon / 2 slips
+#: through. ``formation.spacing`` (optional, the project's addition) overrides
+#: the centre spacing; its gap must then stay below the smallest object's diameter.
 ROW_SPACING_GAP = "margin"
 
 #: Default object mass, kg (a paper cup or a light box) and robot mass, kg.
@@ -137,9 +140,17 @@ class Scenario:
     overrides: tuple[tuple[str, object], ...] = ()
     """Dotted-path overrides applied on top of ``text`` before validation
     (see :func:`apply_overrides`), in the order given; ``()`` if none."""
+    formation_spacing: float | None = None
+    """``formation.spacing`` as given (centre spacing along a row at t = 0, m),
+    or ``None`` if the file leaves it to the default 2 r + epsilon; use
+    :meth:`row_spacing` for the value in effect."""
 
     def robot_ids(self) -> tuple[str, ...]:
         return tuple(r.id for r in self.robots)
+
+    def row_spacing(self) -> float:
+        """Centre spacing along a row at t = 0, m: ``formation.spacing`` or 2 r + epsilon."""
+        return row_spacing(self.robot, self.formation_spacing)
 
 
 def builtin_dir() -> Path:
@@ -304,7 +315,7 @@ _TOP_KEYS = (
 )
 _WORLD_KEYS = ("size", "dt", "physics_substeps")
 _GOAL_KEYS = ("position", "radius")
-_FORMATION_KEYS = ("leader", "heading", "guiders")
+_FORMATION_KEYS = ("leader", "heading", "guiders", "spacing")
 _OBJECT_KEYS = ("radius", "position", "mass")
 _OBSTACLE_KEYS = ("vertices", "box")
 _BOX_KEYS = ("center", "size", "angle_deg")
@@ -513,14 +524,21 @@ class _Builder:
                 f"must be even (two rows of equal length), got {guiders}; "
                 f"use {guiders - 1} or {guiders + 1}",
             )
-        length = pusher_offset(guiders, params)
+        spacing = self.field(formation, "formation", "spacing", "number", None)
+        if spacing is not None and spacing <= 2 * params.radius:
+            self.fail(
+                "formation.spacing",
+                f"must be > 2 r = {2 * params.radius:g} m (robot.radius = {params.radius:g} m), "
+                f"or neighbouring guiders of a row overlap; got {spacing:g}",
+            )
+        length = pusher_offset(guiders, params, spacing)
         if length > math.hypot(*size):
             self.fail(
                 "formation.guiders",
-                f"rows of {guiders // 2} robots at {row_spacing(params):g} m spacing are "
-                f"{length:g} m long, longer than the arena",
+                f"rows of {guiders // 2} robots at {row_spacing(params, spacing):g} m spacing "
+                f"are {length:g} m long, longer than the arena",
             )
-        robots = resolve_formation(leader, heading, guiders, params)
+        robots = resolve_formation(leader, heading, guiders, params, spacing)
         ids = tuple(r.id for r in robots)
 
         raw_objects = self.tables(data, "objects")
@@ -546,7 +564,9 @@ class _Builder:
 
         # -- geometry at t = 0 ---------------------------------------------
         self.check_robots(robots, params, size, guiders)
-        objects = self.place_objects(objects_in, robots, params, leader, heading, guiders, size)
+        objects = self.place_objects(
+            objects_in, robots, params, leader, heading, guiders, size, spacing
+        )
         for i, poly in enumerate(obstacles):
             where = f"obstacles[{i}].{obstacle_keys[i]}"
             for rb in robots:
@@ -585,6 +605,7 @@ class _Builder:
             faults=faults,
             text=text,
             overrides=overrides,
+            formation_spacing=spacing,
         )
 
     def robot(self, table: dict[str, Any]) -> RobotParams:
@@ -719,6 +740,7 @@ class _Builder:
         heading: float,
         guiders: int,
         size: tuple[float, float],
+        spacing: float | None = None,
     ) -> tuple[ObjectSpec, ...]:
         r, eps = params.radius, params.margin
         width = corridor_width(params)
@@ -730,21 +752,36 @@ class _Builder:
                     f"rows (inner width 2(2r + eps) - 2r = {width:g} m)",
                 )
             if 2 * radius <= eps:
+                between = (
+                    "the guiders of a row" if spacing is None
+                    else "the leader and the rows' heads (eq. (8))"
+                )
                 self.fail(
                     f"objects[{i}].radius",
                     f"an object {2 * radius:g} m wide slips through the {eps:g} m gaps "
-                    "(robot.margin) between the guiders of a row",
+                    f"(robot.margin) between {between}",
                 )
         radii = [o[0] for o in objects_in]
+        if spacing is not None:
+            gap = spacing - 2 * r
+            k = min(range(len(radii)), key=lambda j: radii[j])
+            if gap >= 2 * radii[k]:
+                self.fail(
+                    "formation.spacing",
+                    f"{spacing:g} m leaves gaps of {gap:g} m (spacing - 2r) between the "
+                    f"guiders of a row, not smaller than the smallest object (O{k + 1}, "
+                    f"{2 * radii[k]:g} m wide), which would slip through; use a spacing "
+                    f"below {2 * r + 2 * radii[k]:g} m",
+                )
         behind = chain_offsets(radii, r, eps)
         defaults = [i for i, o in enumerate(objects_in) if o[1] is None]
         if defaults:
             last = max(defaults)
             need = behind[last] + radii[last] + eps / 2 + r
-            have = pusher_offset(guiders, params)
+            have = pusher_offset(guiders, params, spacing)
             if need > have:
                 n = guiders
-                while pusher_offset(n, params) < need:
+                while pusher_offset(n, params, spacing) < need:
                     n += 2
                 self.fail(
                     "formation.guiders",
@@ -779,19 +816,31 @@ class _Builder:
 # Geometry (pure functions, also useful to the world server and tests)
 
 
-def row_spacing(params: RobotParams) -> float:
-    """Centre spacing along a row and from the leader to each head: 2 r + epsilon (eq. (8))."""
+def head_offset(params: RobotParams) -> float:
+    """Distance from the leader sideways to each row's head: 2 r + epsilon (eq. (8))."""
     return 2 * params.radius + params.margin
 
 
+def row_spacing(params: RobotParams, spacing: float | None = None) -> float:
+    """Centre spacing along a row at t = 0, m: ``spacing`` (``formation.spacing``)
+    if given, else 2 r + epsilon, the head offset of eq. (8)."""
+    return head_offset(params) if spacing is None else spacing
+
+
 def corridor_width(params: RobotParams) -> float:
-    """Free width between the rows' inner surfaces, m: 2 (2 r + epsilon) - 2 r."""
-    return 2 * row_spacing(params) - 2 * params.radius
+    """Free width between the rows' inner surfaces, m: 2 (2 r + epsilon) - 2 r.
+
+    Set by the heads' offset of eq. (8), so ``formation.spacing`` does not change it.
+    """
+    return 2 * head_offset(params) - 2 * params.radius
 
 
-def pusher_offset(guiders: int, params: RobotParams) -> float:
-    """Distance from the leader back to the pusher along the axis, m: (n/2 - 1)(2 r + eps)."""
-    return (guiders // 2 - 1) * row_spacing(params)
+def pusher_offset(
+    guiders: int, params: RobotParams, spacing: float | None = None
+) -> float:
+    """Distance from the leader back to the pusher along the axis, m: (n/2 - 1) s,
+    with s = :func:`row_spacing` (``spacing`` or 2 r + epsilon)."""
+    return (guiders // 2 - 1) * row_spacing(params, spacing)
 
 
 def chain_offsets(radii: Sequence[float], r: float, eps: float) -> list[float]:
@@ -804,19 +853,22 @@ def chain_offsets(radii: Sequence[float], r: float, eps: float) -> list[float]:
 
 
 def resolve_formation(
-    leader: tuple[float, float], heading: float, guiders: int, params: RobotParams
+    leader: tuple[float, float], heading: float, guiders: int, params: RobotParams,
+    spacing: float | None = None,
 ) -> tuple[RobotSpec, ...]:
     """Initial poses of L, P, G1..Gn in that order (the format page's prepared formation).
 
-    Heads stand at the reference points of eq. (8), p1 on the leader's right
-    (row 1) and p2 on its left (row 2); each row runs back along -heading at
-    spacing 2 r + epsilon; the pusher stands at the midpoint of the two tails.
+    Heads stand at the reference points of eq. (8), 2 r + epsilon beside the
+    leader, p1 on its right (row 1) and p2 on its left (row 2); each row runs
+    back along -heading at centre spacing ``spacing`` (default 2 r + epsilon,
+    see :func:`row_spacing`); the pusher stands at the midpoint of the two tails.
     """
-    s = row_spacing(params)
+    d = head_offset(params)
+    s = row_spacing(params, spacing)
     h = heading
     back = (-math.cos(h), -math.sin(h))
-    p1 = (leader[0] + s * math.cos(h - math.pi / 2), leader[1] + s * math.sin(h - math.pi / 2))
-    p2 = (leader[0] + s * math.cos(h + math.pi / 2), leader[1] + s * math.sin(h + math.pi / 2))
+    p1 = (leader[0] + d * math.cos(h - math.pi / 2), leader[1] + d * math.sin(h - math.pi / 2))
+    p2 = (leader[0] + d * math.cos(h + math.pi / 2), leader[1] + d * math.sin(h + math.pi / 2))
     m = guiders // 2
     rows: list[RobotSpec] = []
     for row, head, first in ((1, p1, 1), (2, p2, m + 1)):

@@ -20,6 +20,9 @@ from world_server.scenario import (
     load_scenario,
     load_scenario_text,
     polygon_problem,
+    pusher_offset,
+    resolve_formation,
+    row_spacing,
 )
 
 BAD = Path(__file__).with_name("bad_scenarios")
@@ -111,6 +114,21 @@ def test_epuck_robot_params() -> None:
     ]
 
 
+def test_epuck_has_the_papers_six_guiders_at_10cm_spacing() -> None:
+    s = load_scenario("paper-epuck-experiment")
+    assert s.guiders == 6 and len(s.robots) == 8
+    assert s.formation_spacing == 0.10 and s.row_spacing() == 0.10
+    assert (robot(s, "G1").x, robot(s, "G1").y) == pytest.approx((0.4, 0.22))  # eq. (8): 2r + eps
+    assert [robot(s, f"G{i}").x for i in (1, 2, 3)] == pytest.approx([0.4, 0.3, 0.2])
+    assert (robot(s, "P").x, robot(s, "P").y) == pytest.approx((0.2, 0.3))
+    gap = s.row_spacing() - 2 * s.robot.radius
+    assert gap < 2 * min(o.radius for o in s.objects)  # the ball cannot slip out
+    with pytest.raises(ScenarioError) as info:  # the default spacing is too short for 6
+        load_scenario("paper-epuck-experiment", overrides={"formation.spacing": 0.08})
+    assert info.value.field == "formation.guiders"
+    assert "at least 8 guiders" in info.value.problem
+
+
 def test_path_wins_and_source_is_the_path(tmp_path: Path) -> None:
     f = tmp_path / "mine.toml"
     f.write_text(BASE)
@@ -194,6 +212,46 @@ def test_box_becomes_ccw_vertices() -> None:
     assert polygon_problem(s.obstacles[0]) is None
     rotated = box_vertices((1.0, 1.0), (0.4, 0.2), math.radians(30))
     assert polygon_problem(rotated) is None
+
+
+def test_spacing_default_is_2r_plus_eps_and_unchanged() -> None:
+    s = load(EXAMPLE)
+    assert s.formation_spacing is None
+    assert s.row_spacing() == row_spacing(s.robot) == 2 * s.robot.radius + s.robot.margin
+    assert pusher_offset(14, s.robot) == 6 * (2 * s.robot.radius + s.robot.margin)
+    # Exactly the poses of an explicit spacing of 2r + eps: the field changes nothing
+    # when absent, bit for bit.
+    explicit = load(EXAMPLE.replace("guiders = 14", "guiders = 14\nspacing = 0.25"))
+    assert explicit.formation_spacing == 0.25
+    assert explicit.robots == s.robots and explicit.objects == s.objects
+    assert resolve_formation((2.3, 1.0), 0.0, 14, s.robot) == s.robots
+    assert resolve_formation((2.3, 1.0), 0.0, 14, s.robot, None) == s.robots
+
+
+def test_spacing_moves_rows_and_pusher_not_heads() -> None:
+    s = load(EXAMPLE.replace("guiders = 14", "guiders = 14\nspacing = 0.3"))
+    assert s.formation_spacing == 0.3 and s.row_spacing() == 0.3
+    for first in (1, 8):
+        members = [robot(s, f"G{i}") for i in range(first, first + 7)]
+        assert (members[0].x, members[0].y) == pytest.approx(  # heads: eq. (8), 2r + eps
+            (2.3, 0.75 if first == 1 else 1.25)
+        )
+        assert [m.x for m in members] == pytest.approx([2.3 - 0.3 * k for k in range(7)])
+        assert len({m.y for m in members}) == 1
+    assert (robot(s, "P").x, robot(s, "P").y) == pytest.approx((2.3 - 6 * 0.3, 1.0))
+    assert pusher_offset(14, s.robot, 0.3) == pytest.approx(1.8)
+    # the objects' chain (eq. (1)) does not depend on the spacing
+    assert [(o.x, o.y) for o in s.objects] == [(o.x, o.y) for o in load(EXAMPLE).objects]
+
+
+def test_spacing_rotated_formation() -> None:
+    text = BASE.replace("leader = [2.3, 1.0]", "leader = [3.5, 1.8]").replace(
+        "heading = 0.0", "heading = 1.5707963267948966\nspacing = 0.22"
+    )
+    s = load(text)
+    assert (robot(s, "G1").x, robot(s, "G1").y) == pytest.approx((3.75, 1.8))
+    assert (robot(s, "G2").x, robot(s, "G2").y) == pytest.approx((3.75, 1.58))  # back is -y
+    assert (robot(s, "P").x, robot(s, "P").y) == pytest.approx((3.5, 1.8 - 6 * 0.22))
 
 
 def test_rotated_formation() -> None:
@@ -406,6 +464,27 @@ BAD_CASES = [
      "one line"),
     ("objects-as-table", top("objects = { radius = 0.1 }", BASE.split("[[objects]]")[0]),
      "objects", "array of tables"),
+    ("spacing-is-2r", BASE.replace("guiders = 14", "guiders = 14\nspacing = 0.2"),
+     "formation.spacing", "must be > 2 r = 0.2 m"),
+    ("spacing-below-2r", BASE.replace("guiders = 14", "guiders = 14\nspacing = 0.15"),
+     "formation.spacing", "overlap"),
+    ("spacing-negative", BASE.replace("guiders = 14", "guiders = 14\nspacing = -1"),
+     "formation.spacing", "must be > 2 r"),
+    ("spacing-not-a-number", BASE.replace("guiders = 14", 'guiders = 14\nspacing = "wide"'),
+     "formation.spacing", "expected a number"),
+    # gap 0.24 m = O2's diameter (0.24 m): O2 would slip between guiders
+    ("spacing-gap-as-wide-as-object",
+     BASE.replace("guiders = 14", "guiders = 6\nspacing = 0.44"),
+     "formation.spacing", "smallest object (O2, 0.24 m wide)"),
+    ("spacing-gap-wider-than-object",
+     BASE.replace("guiders = 14", "guiders = 6\nspacing = 0.5"),
+     "formation.spacing", "would slip through; use a spacing below 0.44 m"),
+    ("spacing-too-short-for-objects",
+     BASE.replace("guiders = 14", "guiders = 6\nspacing = 0.21"),
+     "formation.guiders", "at least 10 guiders"),
+    ("spacing-rows-too-long",
+     BASE.replace("guiders = 14", "guiders = 40\nspacing = 0.4"),
+     "formation.guiders", "at 0.4 m spacing"),
 ]
 
 
