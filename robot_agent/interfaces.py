@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol, TypeVar
+from typing import Any, NamedTuple, Protocol, TypeVar
 
 #: A radio payload: a msgpack-able mapping of str to None, bool, int, float,
 #: str, or lists/maps of those. The controller owns its meaning.
@@ -26,9 +26,12 @@ Payload = Mapping[str, Any]
 ROLES = ("leader", "pusher", "guider")
 
 
-@dataclass(frozen=True, slots=True)
-class Neighbour:
-    """One range-and-bearing reading of another robot (like the e-puck range & bearing board)."""
+class Neighbour(NamedTuple):
+    """One range-and-bearing reading of another robot (like the e-puck range & bearing board).
+
+    A named tuple, like pymunk's query results: immutable, and cheap enough to
+    build dozens of per tick.
+    """
 
     id: str
     """The other robot's id (``L``, ``P``, ``G1``...)."""
@@ -38,8 +41,7 @@ class Neighbour:
     """Direction of the other robot's centre in this robot's frame, rad, in (-pi, pi]."""
 
 
-@dataclass(frozen=True, slots=True)
-class Message:
+class Message(NamedTuple):
     """One radio message received from a neighbour within ``comm_range``."""
 
     sender: str

@@ -120,10 +120,14 @@ def _tick(obj: Mapping[str, Any]) -> int:
 
 
 def _floats(seq: Any, name: str) -> tuple[float, ...]:
-    if not isinstance(seq, list):
+    if type(seq) is not list:
         raise PacketError("malformed", f"{name} is not a list")
+    t = tuple(seq)
+    # Fast path: all floats and their sum finite (NaN and inf propagate into a sum).
+    if all(type(x) is float for x in t) and _isfinite(sum(t)):
+        return t
     out = []
-    for x in seq:
+    for x in t:
         if type(x) is float:
             if not _isfinite(x):
                 raise PacketError("nonfinite", f"{name} holds {x}")
@@ -137,18 +141,29 @@ def _floats(seq: Any, name: str) -> tuple[float, ...]:
 
 def _payload_ok(p: Any, depth: int = 0) -> bool:
     """True if p is a msgpack-able payload with finite numbers only."""
-    if depth > 8:
-        return False
     t = type(p)
-    if t is float:
-        return _isfinite(p)
-    if t in (int, str, bool) or p is None:
+    if t is dict:
+        if depth > 8:
+            return False
+        for k, v in p.items():
+            tv = type(v)
+            if type(k) is not str:
+                return False
+            if tv is float:
+                if not _isfinite(v):
+                    return False
+            elif tv is str or tv is int or tv is bool or v is None:
+                continue
+            elif not _payload_ok(v, depth + 1):
+                return False
         return True
     if t is list:
+        if depth > 8:
+            return False
         return all(_payload_ok(x, depth + 1) for x in p)
-    if t is dict:
-        return all(type(k) is str and _payload_ok(v, depth + 1) for k, v in p.items())
-    return False
+    if t is float:
+        return _isfinite(p)
+    return t is int or t is str or t is bool or p is None
 
 
 # ---------------------------------------------------------------- sense
@@ -180,10 +195,12 @@ def decode_sense(data: bytes) -> SensePacket:
         raise PacketError("malformed", "nbrs is not a list")
     nbrs = []
     for n in nbrs_raw:
-        if not (isinstance(n, list) and len(n) == 3 and type(n[0]) is str):
+        if type(n) is not list or len(n) != 3 or type(n[0]) is not str:
             raise PacketError("malformed", "nbrs entry is not [id, distance, bearing]")
-        d, b = _floats(n[1:], "nbrs")
-        nbrs.append(Neighbour(n[0], d, b))
+        rid, d, b = n
+        if type(d) is not float or type(b) is not float or not _isfinite(d + b):
+            d, b = _floats(n[1:], "nbrs")
+        nbrs.append(Neighbour(rid, d, b))
     heading = _num(obj, "heading")
     odom = _floats(_field(obj, "odom"), "odom")
     if len(odom) != 2:
@@ -235,7 +252,9 @@ def encode_act(a: ActPacket) -> bytes:
     )
 
 
-def decode_act(data: bytes, known_ids: Mapping[str, Any] | frozenset[str] | None = None) -> ActPacket:
+def decode_act(
+    data: bytes, known_ids: Mapping[str, Any] | frozenset[str] | None = None
+) -> ActPacket:
     """Decode and validate an act packet. ``known_ids`` rejects unknown senders."""
     obj = _unpack(data)
     rid = _field(obj, "id")
@@ -269,7 +288,8 @@ def encode_config(c: AgentConfig) -> bytes:
 def decode_config(data: bytes) -> AgentConfig:
     obj = _unpack(data)
     try:
-        robot = RobotParams(**{**obj["robot"], "sensor_angles": tuple(obj["robot"]["sensor_angles"])})
+        r = obj["robot"]
+        robot = RobotParams(**{**r, "sensor_angles": tuple(r["sensor_angles"])})
         smap = obj.get("static_map")
         static_map = None
         if smap is not None:

@@ -1,0 +1,123 @@
+"""``robot-agent``: one robot's controller process.
+
+    robot-agent --run paper-one-obstacle --id G3 --connect tcp/10.0.0.5:7447
+
+The agent asks the world server (or a hardware gateway) for its configuration,
+then answers every sense packet with an act packet until SIGINT/SIGTERM.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import importlib.util
+import logging
+import os
+import sys
+import threading
+from pathlib import Path
+from typing import Any
+
+from robot_agent.interfaces import AgentConfig, Controller
+from robot_agent.runtime import WATCHDOG_PERIODS
+
+
+def load_controller(spec: str | None, config: AgentConfig) -> Controller[Any]:
+    """The controller for this robot: the role's own, or ``module:Name`` / ``file.py:Name``."""
+    if spec is None:
+        from robot_agent.controllers import controller_for
+
+        return controller_for(config.role)
+    target, _, name = spec.partition(":")
+    if not name:
+        raise ValueError(f"--controller {spec!r}: expected MODULE:NAME or FILE.py:NAME")
+    if target.endswith(".py"):
+        path = Path(target)
+        mod_spec = importlib.util.spec_from_file_location(path.stem, path)
+        if mod_spec is None or mod_spec.loader is None:
+            raise ValueError(f"--controller: cannot load {target}")
+        module = importlib.util.module_from_spec(mod_spec)
+        sys.modules[mod_spec.name] = module  # dataclasses look their module up there
+        mod_spec.loader.exec_module(module)
+    else:
+        module = importlib.import_module(target)
+    factory = getattr(module, name)
+    return factory(config) if callable(factory) and not hasattr(factory, "step") else factory
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="robot-agent", description=__doc__.split("\n\n")[0])
+    p.add_argument("--run", required=True, help="run name (the scenario's name by default)")
+    p.add_argument("--id", required=True, dest="robot_id", help="robot id: L, P, G1, ...")
+    p.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+                   help="Zenoh router endpoint (default tcp/127.0.0.1:7447)")
+    p.add_argument("--zenoh-config", metavar="FILE", help="Zenoh config file (JSON5)")
+    p.add_argument("--controller", metavar="MODULE:NAME",
+                   help="use another controller than the role's (for tests and experiments)")
+    p.add_argument("--watchdog-periods", type=int, default=WATCHDOG_PERIODS,
+                   help="periods without a sense packet before stopping "
+                        f"(default {WATCHDOG_PERIODS})")
+    p.add_argument("--config-timeout", type=float, default=30.0,
+                   help="seconds to wait for the world server's config (default 30)")
+    p.add_argument("--exit-with-parent", action="store_true",
+                   help="exit when the process that started this agent dies (the launcher sets it)")
+    p.add_argument("-v", "--verbose", action="store_true")
+    return p.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
+                        format=f"[{args.robot_id}] %(levelname)s %(message)s")
+    log = logging.getLogger("robot_agent")
+    import zenoh
+
+    from robot_agent.zenoh_link import (
+        DEFAULT_ENDPOINT,
+        ZenohAgent,
+        ZenohConfigError,
+        fetch_config,
+        install_stop_signals,
+        make_config,
+    )
+
+    stop = install_stop_signals()
+    try:
+        conf = make_config("client", connect=args.connect or ([] if args.zenoh_config else
+                                                             [DEFAULT_ENDPOINT]),
+                           config_file=args.zenoh_config)
+    except ZenohConfigError as exc:
+        print(f"robot-agent: {exc}", file=sys.stderr)
+        return 2
+    try:
+        session = zenoh.open(conf)
+    except Exception as exc:
+        print(f"robot-agent: cannot open a Zenoh session: {exc}", file=sys.stderr)
+        return 1
+    try:
+        try:
+            config = fetch_config(session, args.run, args.robot_id, args.config_timeout)
+        except (TimeoutError, RuntimeError) as exc:
+            print(f"robot-agent: {exc}", file=sys.stderr)
+            return 1
+        try:
+            controller = load_controller(args.controller, config)
+        except (ValueError, ImportError, AttributeError, KeyError) as exc:
+            print(f"robot-agent: {exc}", file=sys.stderr)
+            return 2
+        with ZenohAgent(session, config, controller, args.watchdog_periods) as agent:
+            log.debug("running as %s (%s)", config.robot_id, config.role)
+            def stop_on_signal() -> None:
+                stop.wait()
+                agent.stop()
+
+            # The watchdog loop ends when a signal sets `stop`.
+            threading.Thread(target=stop_on_signal, daemon=True).start()
+            agent.spin(parent=os.getppid() if args.exit_with_parent else None)
+        return 0
+    finally:
+        session.close()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,158 @@
+"""The firmware-style loop: sense, step, act, whatever carries the packets.
+
+:class:`AgentRuntime` turns one received sense packet (bytes) into one act
+packet (bytes) by running the controller's pure step function. It knows
+nothing of Zenoh: the Zenoh transport (``robot_agent.zenoh_link``), the
+world server's in-process mode and a hardware gateway all call
+:meth:`AgentRuntime.on_sense` with the same bytes, so a run is the same run
+whichever carries it.
+
+Time comes from an injected :class:`Clock`; controllers see only the
+packet's ``time``. The runtime uses its clock for two things: reporting a step
+that overruns its period, and the watchdog, which commands zero velocity after
+``watchdog_periods`` periods without a sense packet.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+from robot_agent.interfaces import AgentConfig, Controller
+from robot_agent.protocol import ActPacket, PacketError, decode_sense, encode_act
+
+log = logging.getLogger("robot_agent")
+
+#: Default watchdog: periods without a sense packet before commanding a stop.
+#: Five periods (250 ms at dt = 0.05 s) rides out a lost packet or two, and
+#: stops a robot well inside a body length at max speed.
+WATCHDOG_PERIODS = 5
+
+
+class Clock(Protocol):
+    def now(self) -> float:
+        """Seconds, monotonic."""
+        ...
+
+
+class MonotonicClock:
+    """Wall-clock time for the runtime's own bookkeeping (never for controllers)."""
+
+    def now(self) -> float:
+        return time.monotonic()
+
+
+@dataclass(slots=True)
+class RuntimeStats:
+    steps: int = 0
+    overruns: int = 0
+    watchdog_trips: int = 0
+    worst_step_s: float = 0.0
+
+
+class AgentRuntime:
+    """One robot's controller behind its packets.
+
+    ``on_sense(data)`` returns the encoded act packet to send, or ``None`` when
+    the packet was dropped (malformed, wrong version, stale...). Drops are
+    counted in ``drops`` by kind and logged once per kind.
+    """
+
+    def __init__(
+        self,
+        config: AgentConfig,
+        controller: Controller[Any],
+        clock: Clock | None = None,
+        watchdog_periods: int = WATCHDOG_PERIODS,
+    ) -> None:
+        self.config = config
+        self.controller = controller
+        self.clock: Clock = clock or MonotonicClock()
+        self.watchdog_periods = watchdog_periods
+        self.state = controller.initial_state(config)
+        self.last_tick = -1
+        self.drops: Counter[str] = Counter()
+        self.stats = RuntimeStats()
+        self._last_sense_at: float | None = None
+        self._tripped = False
+
+    def _drop(self, kind: str, detail: str) -> None:
+        self.drops[kind] += 1
+        if self.drops[kind] == 1:
+            log.warning("%s: dropped a sense packet (%s: %s); further ones counted silently",
+                        self.config.robot_id, kind, detail)
+
+    def on_sense(self, data: bytes) -> bytes | None:
+        try:
+            percept = decode_sense(data)
+        except PacketError as exc:
+            self._drop(exc.kind, exc.detail)
+            return None
+        if percept.tick <= self.last_tick:
+            self._drop("stale", f"tick {percept.tick} after {self.last_tick}")
+            return None
+        start = self.clock.now()
+        try:
+            state, cmd, outbox = self.controller.step(self.state, percept, self.config)
+        except Exception:
+            # A controller bug must not take the robot down silently, nor keep it driving.
+            log.exception("%s: controller step failed at tick %d; commanding stop",
+                          self.config.robot_id, percept.tick)
+            self.last_tick = percept.tick
+            return encode_act(ActPacket(self.config.robot_id, percept.tick, 0.0, 0.0, (), "error"))
+        elapsed = self.clock.now() - start
+        self.state = state
+        self.last_tick = percept.tick
+        self._last_sense_at = start
+        self._tripped = False
+        st = self.stats
+        st.steps += 1
+        if elapsed > st.worst_step_s:
+            st.worst_step_s = elapsed
+        if elapsed > self.config.dt:
+            st.overruns += 1
+            if st.overruns == 1 or st.overruns % 100 == 0:
+                log.warning("%s: step took %.1f ms, over the %.0f ms period (%d overruns)",
+                            self.config.robot_id, elapsed * 1e3, self.config.dt * 1e3, st.overruns)
+        return encode_act(
+            ActPacket(
+                robot_id=self.config.robot_id,
+                tick=percept.tick,
+                v=float(cmd.v),
+                omega=float(cmd.omega),
+                outbox=tuple(outbox),
+                state=self.controller.state_name(state),
+            )
+        )
+
+    def watchdog(self) -> bytes | None:
+        """Call periodically. Returns a zero-velocity act packet once when the
+        sense stream has been silent for ``watchdog_periods`` periods."""
+        if self._last_sense_at is None or self._tripped:
+            return None
+        if self.clock.now() - self._last_sense_at < self.watchdog_periods * self.config.dt:
+            return None
+        self._tripped = True
+        self.stats.watchdog_trips += 1
+        log.warning("%s: no sense packet for %d periods; commanding stop",
+                    self.config.robot_id, self.watchdog_periods)
+        return encode_act(ActPacket(self.config.robot_id, max(self.last_tick, 0), 0.0, 0.0, (),
+                                    "watchdog"))
+
+    def stats_dict(self) -> dict[str, Any]:
+        return {
+            "id": self.config.robot_id,
+            "steps": self.stats.steps,
+            "last_tick": self.last_tick,
+            "overruns": self.stats.overruns,
+            "watchdog_trips": self.stats.watchdog_trips,
+            "worst_step_ms": self.stats.worst_step_s * 1e3,
+            "drops": dict(self.drops),
+        }
+
+
+ControllerFactory = Callable[[str], Controller[Any]]

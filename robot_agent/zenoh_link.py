@@ -1,0 +1,168 @@
+"""The agent's Zenoh transport: the only module of ``robot_agent`` that imports zenoh.
+
+A robot agent opens a client session to the world server's embedded router
+(or any router given by ``--connect`` / ``--zenoh-config``), fetches its
+:class:`AgentConfig` from the world's queryable, subscribes to its own sense
+key only, publishes on its own act key, and holds a liveliness token while
+its controller runs. SIGINT and SIGTERM undeclare everything and close the
+session, so the process exits promptly (a Python Zenoh program with a
+callback subscriber otherwise hangs at exit).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import signal
+import threading
+from collections.abc import Sequence
+from typing import Any
+
+import zenoh
+
+from robot_agent import keys
+from robot_agent.interfaces import AgentConfig, Controller
+from robot_agent.protocol import PacketError, decode_config
+from robot_agent.runtime import WATCHDOG_PERIODS, AgentRuntime
+
+log = logging.getLogger("robot_agent")
+
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+
+
+class ZenohConfigError(Exception):
+    """A Zenoh configuration the user gave cannot be used."""
+
+
+def make_config(
+    mode: str,
+    connect: Sequence[str] = (),
+    listen: Sequence[str] = (),
+    config_file: str | None = None,
+    overrides: Sequence[tuple[str, str]] = (),
+) -> zenoh.Config:
+    """Build a Zenoh config from a file, flags and ``(key, json5 value)`` overrides.
+
+    Multicast scouting is off unless a config file turns it on: runs find each
+    other by explicit endpoints, so two runs on one host never cross.
+    """
+    try:
+        conf = zenoh.Config.from_file(config_file) if config_file else zenoh.Config()
+    except Exception as exc:  # zenoh raises ZError with the parser's message
+        raise ZenohConfigError(f"{config_file}: {exc}") from None
+    try:
+        conf.insert_json5("mode", json.dumps(mode))
+        if not config_file:
+            conf.insert_json5("scouting/multicast/enabled", "false")
+        if connect:
+            conf.insert_json5("connect/endpoints", json.dumps(list(connect)))
+        if listen:
+            conf.insert_json5("listen/endpoints", json.dumps(list(listen)))
+        for key, value in overrides:
+            conf.insert_json5(key, value)
+    except Exception as exc:
+        raise ZenohConfigError(str(exc)) from None
+    return conf
+
+
+def fetch_config(session: zenoh.Session, run: str, robot_id: str, timeout: float) -> AgentConfig:
+    """Ask the world server for this robot's configuration, retrying until ``timeout``."""
+    deadline = threading.Event()
+    timer = threading.Timer(timeout, deadline.set)
+    timer.start()
+    try:
+        while not deadline.is_set():
+            for reply in session.get(keys.config_key(run, robot_id), timeout=1.0):
+                if reply.ok is not None:
+                    try:
+                        return decode_config(reply.ok.payload.to_bytes())
+                    except PacketError as exc:
+                        raise RuntimeError(f"world server sent a bad config: {exc}") from None
+            deadline.wait(0.1)
+    finally:
+        timer.cancel()
+    key = keys.config_key(run, robot_id)
+    raise TimeoutError(f"no world server answered {key} in {timeout:.0f} s")
+
+
+class ZenohAgent:
+    """One robot agent on a Zenoh session. Use as a context manager."""
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        config: AgentConfig,
+        controller: Controller[Any],
+        watchdog_periods: int = WATCHDOG_PERIODS,
+    ) -> None:
+        self.session = session
+        self.runtime = AgentRuntime(config, controller, watchdog_periods=watchdog_periods)
+        run, rid = config.run, config.robot_id
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._pub = session.declare_publisher(
+            keys.act_key(run, rid), congestion_control=zenoh.CongestionControl.BLOCK,
+            express=True,
+        )
+        self._sub = session.declare_subscriber(keys.sense_key(run, rid), self._on_sample)
+        self._stats = session.declare_queryable(keys.robot_prefix(run, rid) + "/stats",
+                                                self._on_stats)
+        self._token = session.liveliness().declare_token(keys.alive_key(run, rid))
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        # Step in the callback: one thread hop less per tick than queueing to the main thread.
+        with self._lock:
+            if self._stop.is_set():
+                return
+            out = self.runtime.on_sense(sample.payload.to_bytes())
+            if out is not None:
+                self._pub.put(out)
+
+    def _on_stats(self, query: zenoh.Query) -> None:
+        with self._lock:
+            body = json.dumps(self.runtime.stats_dict())
+        query.reply(query.key_expr, body)
+
+    def spin(self, parent: int | None = None) -> None:
+        """Run the watchdog until :meth:`stop` is called (from a signal handler),
+        or until process ``parent`` is no longer this process's parent."""
+        period = self.runtime.config.dt
+        while not self._stop.wait(period):
+            if parent is not None and os.getppid() != parent:
+                log.warning("%s: the launcher is gone; exiting", self.runtime.config.robot_id)
+                break
+            with self._lock:
+                out = self.runtime.watchdog()
+                if out is not None:
+                    self._pub.put(out)
+
+    def stop(self) -> None:
+        self._stop.set()
+
+    def close(self) -> None:
+        self._stop.set()
+        with self._lock:
+            for entity in (self._token, self._sub, self._stats, self._pub):
+                try:
+                    entity.undeclare()
+                except Exception as exc:  # already gone with the session
+                    log.debug("undeclare: %s", exc)
+
+    def __enter__(self) -> ZenohAgent:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def install_stop_signals(stop: threading.Event | None = None) -> threading.Event:
+    """SIGINT/SIGTERM set the returned event instead of raising inside Zenoh callbacks."""
+    ev = stop or threading.Event()
+
+    def handler(signum: int, frame: object) -> None:
+        ev.set()
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+    return ev

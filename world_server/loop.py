@@ -1,0 +1,361 @@
+"""The world server's tick: sense, exchange, act, physics, radio.
+
+One tick k, in this fixed order (as ARGoS: act, physics, media, sense, control):
+
+1. kill faults due at the current simulated time take effect;
+2. the world computes every live robot's sense packet for tick k (its inbox is
+   what neighbours sent at tick k-1) and encodes it;
+3. the :class:`RobotLink` carries the packets to the controllers and brings
+   back their act packets for tick k;
+4. the world applies the commands (zero for a dead or silent robot) and steps
+   physics by dt;
+5. the radio delivers the outboxes for tick k+1;
+6. the trajectory hash, the sinks and the monitors see the poses after physics.
+
+Links: :class:`InprocLink` runs every controller's :class:`AgentRuntime` in
+this process through the same encoded packets; ``world_server.zenoh_world``
+carries them over Zenoh. The loop is the same, so a lockstep process run and
+an inproc run give the same ``trajectory_sha256``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections import Counter
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from robot_agent.protocol import ActPacket, PacketError, decode_act, encode_sense
+from robot_agent.runtime import AgentRuntime
+from world_server.scenario import Scenario
+from world_server.sink import Sink, TickFrame
+from world_server.trajhash import TrajectoryHash
+from world_server.world import World
+
+log = logging.getLogger("world_server")
+
+#: An object has escaped when its centre is farther than this many robot
+#: diameters from every robot: about the width of the corridor plus a row,
+#: so an object still between the rows never counts, one left behind does.
+ESCAPE_DIAMETERS = 3.0
+
+#: Lockstep: seconds the world waits for a robot's act before it counts a
+#: timeout and applies a zero command. Generous: a timeout means a robot is
+#: broken, not slow, and the world never waits for a robot known dead.
+ACT_TIMEOUT = 2.0
+
+
+class DropCounter:
+    """Dropped packets by kind, logged once per kind."""
+
+    def __init__(self, who: str) -> None:
+        self.who = who
+        self.counts: Counter[str] = Counter()
+
+    def drop(self, kind: str, detail: str) -> None:
+        self.counts[kind] += 1
+        if self.counts[kind] == 1:
+            log.warning("%s: dropped a packet (%s: %s); further ones counted silently",
+                        self.who, kind, detail)
+
+    def summary(self, timeouts: int) -> dict[str, int]:
+        c = self.counts
+        return {
+            "malformed": sum(v for k, v in c.items() if k not in ("stale", "timeout")),
+            "stale": c["stale"],
+            "timeouts": timeouts,
+        }
+
+
+class RobotLink(Protocol):
+    """Carries one tick's sense packets out and its act packets back."""
+
+    def send(self, tick: int, packets: Sequence[bytes | None]) -> None:
+        """Deliver tick ``tick``'s packets; ``None`` for a robot that gets none."""
+        ...
+
+    def collect(self, tick: int, wait_until: float | None) -> list[ActPacket | None]:
+        """The act packets of tick ``tick`` per robot, ``None`` where none came.
+        ``wait_until`` (monotonic s): lockstep waits for every expected act up to
+        then; ``None``: take what has arrived (realtime)."""
+        ...
+
+    def kill(self, index: int) -> None:
+        """Robot ``index``'s controller dies (a fault); expect nothing more from it."""
+        ...
+
+    def lost(self) -> set[int]:
+        """Robots whose controller went away on its own (lost liveliness)."""
+        ...
+
+
+def validate_act(data: bytes, robot_id: str, tick: int, drops: DropCounter) -> ActPacket | None:
+    """Decode an act packet from ``robot_id`` for ``tick``; count and drop a bad one."""
+    try:
+        act = decode_act(data)
+    except PacketError as exc:
+        drops.drop(exc.kind, f"from {robot_id}: {exc.detail}")
+        return None
+    if act.robot_id != robot_id:
+        drops.drop("unknown_id", f"packet on {robot_id}'s key claims to be {act.robot_id[:32]!r}")
+        return None
+    if act.tick != tick:
+        drops.drop("stale", f"{robot_id} answered tick {act.tick} during tick {tick}")
+        return None
+    return act
+
+
+class InprocLink:
+    """Every controller in this process, behind the same encoded packets."""
+
+    def __init__(self, runtimes: Sequence[AgentRuntime], drops: DropCounter) -> None:
+        self.runtimes: list[AgentRuntime | None] = list(runtimes)
+        self.ids = [rt.config.robot_id for rt in runtimes]
+        self.drops = drops
+        self._acts: list[ActPacket | None] = [None] * len(runtimes)
+
+    def send(self, tick: int, packets: Sequence[bytes | None]) -> None:
+        acts = self._acts
+        for i, data in enumerate(packets):
+            rt = self.runtimes[i]
+            if data is None or rt is None:
+                acts[i] = None
+                continue
+            out = rt.on_sense(data)
+            acts[i] = None if out is None else validate_act(out, self.ids[i], tick, self.drops)
+
+    def collect(self, tick: int, wait_until: float | None) -> list[ActPacket | None]:
+        return list(self._acts)
+
+    def kill(self, index: int) -> None:
+        self.runtimes[index] = None
+
+    def lost(self) -> set[int]:
+        return set()
+
+
+@dataclass
+class Progress:
+    tick: int
+    sim_time: float
+    wall_time: float
+    distances: list[float]
+
+
+@dataclass
+class LoopOptions:
+    clock: str = "lockstep"
+    """``lockstep`` or ``realtime``."""
+    act_timeout: float = ACT_TIMEOUT
+    sinks: Sequence[Sink] = ()
+    progress: Callable[[Progress], None] | None = None
+    progress_every: float = 0.5
+    """Wall seconds between progress callbacks."""
+    on_kill: Callable[[str], None] | None = None
+    """Called when a kill fault fires (the launcher SIGKILLs the process)."""
+    monitor: Callable[[TickFrame], None] | None = None
+    """Called with every frame (the Zenoh monitor publisher)."""
+    should_stop: Callable[[], bool] = field(default=lambda: False)
+
+
+class Simulation:
+    """One run of one scenario over one link."""
+
+    def __init__(self, scenario: Scenario, link: RobotLink, drops: DropCounter,
+                 options: LoopOptions | None = None) -> None:
+        self.scenario = scenario
+        self.world = World(scenario)
+        self.link = link
+        self.drops = drops
+        self.opt = options or LoopOptions()
+        self.ids = self.world.robot_ids
+        n = len(self.ids)
+        self.alive = [True] * n
+        self.states = ["silent"] * n
+        self.timeouts = 0
+        self.tick = 0
+        self.hash = TrajectoryHash()
+        self.escaped = np.zeros(len(self.world.object_ids), dtype=bool)
+        self.escape_distance = ESCAPE_DIAMETERS * 2.0 * scenario.robot.radius
+        self._kills = sorted(scenario.faults.kill, key=lambda k: (k.at, k.robot))
+        self._index = {rid: i for i, rid in enumerate(self.ids)}
+        self._commands = np.zeros((n, 2))
+
+    # ------------------------------------------------------------ events
+    def _event(self, kind: str, **fields: Any) -> None:
+        for s in self.opt.sinks:
+            s.event(self.world.time, kind, fields)
+
+    def _apply_kills(self) -> None:
+        while self._kills and self._kills[0].at <= self.world.time + 1e-9:
+            k = self._kills.pop(0)
+            i = self._index[k.robot]
+            if self.alive[i]:
+                self._mark_dead(i, "kill")
+                self.link.kill(i)
+                if self.opt.on_kill:
+                    self.opt.on_kill(k.robot)
+
+    def _mark_dead(self, i: int, why: str) -> None:
+        self.alive[i] = False
+        self.states[i] = "dead"
+        self._event(why, robot=self.ids[i], tick=self.tick)
+        log.info("t=%.2f s: %s is dead (%s)", self.world.time, self.ids[i], why)
+
+    # ------------------------------------------------------------ loop
+    def run(self) -> dict[str, Any]:
+        sc, world, opt = self.scenario, self.world, self.opt
+        n = len(self.ids)
+        dt = sc.dt
+        max_ticks = int(math.ceil(sc.max_time / dt - 1e-9))
+        inboxes: list[tuple[Any, ...]] = [()] * n
+        outboxes: list[Sequence[Any]] = [()] * n
+        commands = self._commands
+        realtime = opt.clock == "realtime"
+        wall0 = time.monotonic()
+        next_progress = wall0
+        next_deadline = wall0
+        reason = "max_time"
+        success = False
+        self.hash.update(world.robot_poses(), world.object_poses())
+        ticks_run = 0
+        try:
+            for tick in range(max_ticks):
+                self.tick = tick
+                if opt.should_stop():
+                    reason = "interrupted"
+                    break
+                self._apply_kills()
+                for i in self.link.lost():
+                    if self.alive[i]:
+                        self._mark_dead(i, "lost")
+                packets = world.sense(tick, inboxes)
+                alive = self.alive
+                out = [encode_sense(p) if alive[i] else None for i, p in enumerate(packets)]
+                self.link.send(tick, out)
+                if realtime:
+                    next_deadline += dt
+                    pause = next_deadline - time.monotonic()
+                    if pause > 0:
+                        time.sleep(pause)
+                    acts = self.link.collect(tick, None)
+                else:
+                    acts = self.link.collect(tick, time.monotonic() + opt.act_timeout)
+                for i in range(n):
+                    act = acts[i]
+                    if not alive[i]:
+                        commands[i] = 0.0
+                        outboxes[i] = ()
+                    elif act is None:
+                        # Lockstep: a silent robot stops. Realtime: it keeps its
+                        # last command, as a real robot's motors would.
+                        self.timeouts += 1
+                        if not realtime:
+                            commands[i] = 0.0
+                        outboxes[i] = ()
+                    else:
+                        commands[i, 0] = act.v
+                        commands[i, 1] = act.omega
+                        outboxes[i] = act.outbox
+                        if act.state != self.states[i]:
+                            self.states[i] = act.state
+                world.step(commands)
+                inboxes = world.deliver(outboxes)
+                rposes = world.robot_poses()
+                oposes = world.object_poses()
+                self.hash.update(rposes, oposes)
+                ticks_run = tick + 1
+                self._check_escape(rposes, oposes)
+                frame = None
+                if opt.sinks or opt.monitor:
+                    frame = TickFrame(
+                        tick=tick, time=world.time, robot_poses=rposes, object_poses=oposes,
+                        states=tuple(self.states), commands=world.applied_commands().copy(),
+                        radio=tuple((self.ids[i], p) for i in range(n) for p in outboxes[i]),
+                    )
+                    for s in opt.sinks:
+                        s.tick(frame)
+                    if opt.monitor:
+                        opt.monitor(frame)
+                dist = world.object_distances_to_goal()
+                if bool(np.all(dist <= sc.goal_radius)):
+                    success, reason = True, "success"
+                    self._event("success", tick=tick)
+                    break
+                if opt.progress is not None:
+                    now = time.monotonic()
+                    if now >= next_progress:
+                        next_progress = now + opt.progress_every
+                        opt.progress(Progress(tick, world.time, now - wall0, dist.tolist()))
+        except KeyboardInterrupt:
+            reason = "interrupted"
+        wall = time.monotonic() - wall0
+        return self.summary(success, reason, wall, ticks_run)
+
+    def _check_escape(self, rposes: np.ndarray, oposes: np.ndarray) -> None:
+        if not len(oposes):
+            return
+        d = rposes[:, None, :2] - oposes[None, :, :2]
+        nearest = np.sqrt((d * d).sum(axis=2)).min(axis=0)
+        newly = (nearest > self.escape_distance) & ~self.escaped
+        if newly.any():
+            for j in np.flatnonzero(newly):
+                self._event("escape", object=self.world.object_ids[j], tick=self.tick)
+            self.escaped |= newly
+
+    def summary(self, success: bool, reason: str, wall: float, ticks: int) -> dict[str, Any]:
+        w = self.world
+        dist = w.object_distances_to_goal()
+        return {
+            "scenario": self.scenario.name,
+            "success": success,
+            "reason": reason,
+            "sim_time_s": round(w.time, 9),
+            "wall_time_s": round(wall, 3),
+            "ticks": ticks,
+            "robots": len(self.ids),
+            "objects": [
+                {"id": oid, "distance_to_goal": round(float(dist[j]), 4),
+                 "escaped": bool(self.escaped[j])}
+                for j, oid in enumerate(w.object_ids)
+            ],
+            "escaped": bool(self.escaped.any()),
+            "robot_obstacle_contacts": int(w.robot_obstacle_contacts),
+            "dropped_packets": self.drops.summary(self.timeouts),
+            "trajectory_sha256": self.hash.hexdigest(),
+            "escape_distance_m": self.escape_distance,
+            "final_states": dict(zip(self.ids, self.states, strict=True)),
+        }
+
+
+def make_runtimes(scenario: Scenario, controllers: Mapping[str, Any] | None = None
+                  ) -> list[AgentRuntime]:
+    """One AgentRuntime per robot, as the agent processes would build them."""
+    from world_server.agentconfig import agent_configs
+
+    configs = agent_configs(scenario)
+    given = controllers or {}
+    out = []
+    for r in scenario.robots:
+        ctrl = given.get(r.id) or given.get(r.role)
+        if ctrl is None:
+            from robot_agent.controllers import controller_for
+
+            ctrl = controller_for(r.role)
+        out.append(AgentRuntime(configs[r.id], ctrl))
+    return out
+
+
+def run_inproc(scenario: Scenario, options: LoopOptions | None = None,
+               controllers: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Run a scenario with every controller in this process."""
+    drops = DropCounter("world")
+    link = InprocLink(make_runtimes(scenario, controllers), drops)
+    summary = Simulation(scenario, link, drops, options).run()
+    summary.update(mode="inproc", clock=(options or LoopOptions()).clock, processes=0)
+    return summary

@@ -1,0 +1,161 @@
+"""The world server on Zenoh: a :class:`RobotLink` over real sessions.
+
+The world server's session runs in router mode and listens on an endpoint,
+so agents connect to it as clients and no external ``zenohd`` is needed
+(measured on a 2-core machine with 16 echo agents: router + clients 1.29 ms
+per lockstep tick, a listening peer with clients 1.44 ms, peers 1.95 ms).
+``--connect`` makes it a client of an existing router instead.
+
+It answers each robot's config on ``keys.config_key``, publishes sense
+packets on each robot's own ``sense`` key, takes acts from
+``swarm/<run>/robot/*/act`` and watches the agents' liveliness tokens.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import zenoh
+
+from robot_agent import keys
+from robot_agent.interfaces import AgentConfig
+from robot_agent.protocol import ActPacket, encode_config
+from world_server.loop import DropCounter, validate_act
+
+log = logging.getLogger("world_server")
+
+
+class ZenohLink:
+    """Sense out, acts back, over one Zenoh session. Thread-safe where it must be."""
+
+    def __init__(self, session: zenoh.Session, run: str, configs: Mapping[str, AgentConfig],
+                 robot_ids: Sequence[str], drops: DropCounter) -> None:
+        self.session = session
+        self.run = run
+        self.ids = list(robot_ids)
+        self.index = {rid: i for i, rid in enumerate(self.ids)}
+        self.drops = drops
+        self._configs = {rid: encode_config(c) for rid, c in configs.items()}
+        self._cond = threading.Condition()
+        self._tick = -1
+        self._acts: list[ActPacket | None] = [None] * len(self.ids)
+        self._expected: list[bool] = [False] * len(self.ids)
+        self._pending = 0
+        self._alive: set[int] = set()
+        self._killed: set[int] = set()
+        self._ever_alive: set[int] = set()
+        self._pubs = [
+            session.declare_publisher(keys.sense_key(run, rid),
+                                      congestion_control=zenoh.CongestionControl.BLOCK,
+                                      express=True)
+            for rid in self.ids
+        ]
+        self._queryable = session.declare_queryable(keys.run_prefix(run) + "/robot/*/config",
+                                                    self._on_config)
+        self._sub = session.declare_subscriber(keys.all_acts(run), self._on_act)
+        self._live = session.liveliness().declare_subscriber(keys.all_alive(run), self._on_alive,
+                                                             history=True)
+
+    # ------------------------------------------------------------ callbacks
+    def _on_config(self, query: zenoh.Query) -> None:
+        rid = keys.robot_id_of(str(query.key_expr))
+        data = self._configs.get(rid or "")
+        if data is None:
+            query.reply_err(f"no robot {rid!r} in run {self.run!r}")
+        else:
+            query.reply(query.key_expr, data)
+
+    def _on_alive(self, sample: zenoh.Sample) -> None:
+        rid = keys.robot_id_of(str(sample.key_expr))
+        i = self.index.get(rid or "")
+        if i is None:
+            return
+        with self._cond:
+            if sample.kind == zenoh.SampleKind.PUT:
+                self._alive.add(i)
+                self._ever_alive.add(i)
+            else:
+                self._alive.discard(i)
+                if self._expected[i] and self._acts[i] is None:
+                    self._expected[i] = False
+                    self._pending -= 1
+            self._cond.notify_all()
+
+    def _on_act(self, sample: zenoh.Sample) -> None:
+        key = str(sample.key_expr)
+        rid = keys.robot_id_of(key)
+        i = self.index.get(rid or "")
+        if i is None:
+            self.drops.drop("unknown_id", f"act on {key[:80]!r}")
+            return
+        with self._cond:
+            act = validate_act(sample.payload.to_bytes(), self.ids[i], self._tick, self.drops)
+            if act is None:
+                return
+            if not self._expected[i] or self._acts[i] is not None:
+                self.drops.drop("stale", f"{rid}: a second act for tick {act.tick}")
+                return
+            self._acts[i] = act
+            self._pending -= 1
+            if self._pending <= 0:
+                self._cond.notify_all()
+
+    # ------------------------------------------------------------ RobotLink
+    def wait_for_robots(self, timeout: float, should_stop: Callable[[], bool] = lambda: False
+                        ) -> set[str]:
+        """Wait until every robot holds its liveliness token; return the missing ones."""
+        deadline = time.monotonic() + timeout
+        with self._cond:
+            while len(self._alive) < len(self.ids) and not should_stop():
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    break
+                self._cond.wait(min(left, 0.2))
+            return {self.ids[i] for i in range(len(self.ids)) if i not in self._alive}
+
+    def send(self, tick: int, packets: Sequence[bytes | None]) -> None:
+        with self._cond:
+            self._tick = tick
+            acts, expected = self._acts, self._expected
+            pending = 0
+            for i, data in enumerate(packets):
+                acts[i] = None
+                e = data is not None and i in self._alive and i not in self._killed
+                expected[i] = e
+                pending += e
+            self._pending = pending
+        for i, data in enumerate(packets):
+            if expected[i]:
+                self._pubs[i].put(data)  # type: ignore[arg-type]
+
+    def collect(self, tick: int, wait_until: float | None) -> list[ActPacket | None]:
+        with self._cond:
+            if wait_until is not None:
+                while self._pending > 0:
+                    left = wait_until - time.monotonic()
+                    if left <= 0:
+                        break
+                    self._cond.wait(left)
+            out = list(self._acts)
+            self._tick = -1  # anything arriving now is stale
+            return out
+
+    def kill(self, index: int) -> None:
+        with self._cond:
+            self._killed.add(index)
+
+    def lost(self) -> set[int]:
+        with self._cond:
+            return {i for i in self._ever_alive - self._alive if i not in self._killed}
+
+    def close(self) -> None:
+        entities: list[Any] = [self._live, self._sub, self._queryable, *self._pubs]
+        for entity in entities:
+            try:
+                entity.undeclare()
+            except Exception as exc:
+                log.debug("undeclare: %s", exc)
