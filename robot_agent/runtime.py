@@ -32,6 +32,13 @@ log = logging.getLogger("robot_agent")
 #: stops a robot well inside a body length at max speed.
 WATCHDOG_PERIODS = 5
 
+#: A sense packet more than this many ticks ahead of the last one is refused
+#: as stale: a forged far-future tick must not make the agent ignore the real
+#: world from then on. 200 periods (10 s at dt = 0.05 s) is far more than a
+#: realtime run skips. (Without access control anyone on the network can still
+#: forge the next tick; per-robot key prefixes are there for that.)
+MAX_TICK_JUMP = 200
+
 
 class Clock(Protocol):
     def now(self) -> float:
@@ -92,7 +99,9 @@ class AgentRuntime:
         except PacketError as exc:
             self._drop(exc.kind, exc.detail)
             return None
-        if percept.tick <= self.last_tick:
+        if percept.tick <= self.last_tick or (
+            self.last_tick >= 0 and percept.tick > self.last_tick + MAX_TICK_JUMP
+        ):
             self._drop("stale", f"tick {percept.tick} after {self.last_tick}")
             return None
         start = self.clock.now()

@@ -19,6 +19,7 @@ import threading
 from collections.abc import Sequence
 from typing import Any
 
+import msgpack
 import zenoh
 
 from robot_agent import keys
@@ -108,6 +109,7 @@ class ZenohAgent:
         self._sub = session.declare_subscriber(keys.sense_key(run, rid), self._on_sample)
         self._stats = session.declare_queryable(keys.robot_prefix(run, rid) + "/stats",
                                                 self._on_stats)
+        self._fault = session.declare_subscriber(keys.fault_key(run, rid), self._on_fault)
         self._token = session.liveliness().declare_token(keys.alive_key(run, rid))
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
@@ -118,6 +120,17 @@ class ZenohAgent:
             out = self.runtime.on_sense(sample.payload.to_bytes())
             if out is not None:
                 self._pub.put(out)
+
+    def _on_fault(self, sample: zenoh.Sample) -> None:
+        # The scenario's `[faults] kill`: the controller process dies for real, at once,
+        # the way a crashed robot would: no goodbye, no undeclared token.
+        try:
+            order = msgpack.unpackb(sample.payload.to_bytes())
+        except Exception:
+            return
+        if isinstance(order, dict) and order.get("kill") is True:
+            log.warning("%s: killed by fault injection", self.runtime.config.robot_id)
+            os.kill(os.getpid(), signal.SIGKILL)
 
     def _on_stats(self, query: zenoh.Query) -> None:
         with self._lock:
@@ -143,7 +156,7 @@ class ZenohAgent:
     def close(self) -> None:
         self._stop.set()
         with self._lock:
-            for entity in (self._token, self._sub, self._stats, self._pub):
+            for entity in (self._token, self._fault, self._sub, self._stats, self._pub):
                 try:
                     entity.undeclare()
                 except Exception as exc:  # already gone with the session

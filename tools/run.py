@@ -48,27 +48,60 @@ def free_tcp_port() -> int:
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="a built-in scenario name or a path to a scenario TOML file")
-    p.add_argument("--mode", choices=("processes", "inproc"), default="processes",
-                   help="one OS process per robot (default), or every controller in this process")
-    p.add_argument("--clock", choices=("lockstep", "realtime"), default="lockstep",
-                   help="lockstep (default): the world waits for every robot each tick; "
-                        "realtime: it steps at wall-clock pace")
+    p.add_argument(
+        "--mode",
+        choices=("processes", "inproc"),
+        default="processes",
+        help="one OS process per robot (default), or every controller in this process",
+    )
+    p.add_argument(
+        "--clock",
+        choices=("lockstep", "realtime"),
+        default="lockstep",
+        help="lockstep (default): the world waits for every robot each tick; "
+        "realtime: it steps at wall-clock pace",
+    )
     p.add_argument("--json", action="store_true", help="print the summary as JSON, last line")
-    p.add_argument("--run", dest="run_name",
-                   help="run name in key expressions (default: the scenario's name)")
-    p.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
-                   help="use an existing Zenoh router instead of the embedded one")
-    p.add_argument("--listen", metavar="ENDPOINT",
-                   help="endpoint of the embedded router (default tcp/127.0.0.1:<free port>)")
+    p.add_argument(
+        "--run", dest="run_name", help="run name in key expressions (default: the scenario's name)"
+    )
+    p.add_argument(
+        "--connect",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="use an existing Zenoh router instead of the embedded one",
+    )
+    p.add_argument(
+        "--listen",
+        metavar="ENDPOINT",
+        help="endpoint of the embedded router (default tcp/127.0.0.1:<free port>)",
+    )
     p.add_argument("--zenoh-config", metavar="FILE", help="Zenoh config file (JSON5)")
-    p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
-                   help="override a scenario field, e.g. --set formation.guiders=8 (TOML value)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="override a scenario field, e.g. --set formation.guiders=8 (TOML value)",
+    )
     p.add_argument("--no-record", action="store_true", help="write no record")
     p.add_argument("--out", metavar="DIR", help="run directory (default runs/<scenario>-<time>/)")
-    p.add_argument("--live", nargs="?", const=8765, type=int, metavar="PORT",
-                   help="stream the scene to Foxglove over WebSocket (default port 8765)")
-    p.add_argument("--controller", action="append", default=[], metavar="ROLE_OR_ID=MODULE:NAME",
-                   help=argparse.SUPPRESS)
+    p.add_argument(
+        "--live",
+        nargs="?",
+        const=8765,
+        type=int,
+        metavar="PORT",
+        help="stream the scene to Foxglove over WebSocket (default port 8765)",
+    )
+    p.add_argument(
+        "--controller",
+        action="append",
+        default=[],
+        metavar="ROLE_OR_ID=MODULE:NAME",
+        help=argparse.SUPPRESS,
+    )
     p.add_argument("--quiet", action="store_true", help="no progress line")
 
 
@@ -138,10 +171,25 @@ class AgentProcesses:
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
         self._lock = threading.Lock()
 
-    def spawn(self, run: str, robot_id: str, endpoints: Sequence[str], zenoh_config: str | None,
-              controller: str | None, log_path: Path | None) -> None:
-        cmd = [sys.executable, "-m", "robot_agent.main", "--run", run, "--id", robot_id,
-               "--exit-with-parent"]
+    def spawn(
+        self,
+        run: str,
+        robot_id: str,
+        endpoints: Sequence[str],
+        zenoh_config: str | None,
+        controller: str | None,
+        log_path: Path | None,
+    ) -> None:
+        cmd = [
+            sys.executable,
+            "-m",
+            "robot_agent.main",
+            "--run",
+            run,
+            "--id",
+            robot_id,
+            "--exit-with-parent",
+        ]
         for ep in endpoints:
             cmd += ["--connect", ep]
         if zenoh_config:
@@ -152,8 +200,9 @@ class AgentProcesses:
         try:
             # Own process group: a Ctrl-C on the terminal reaches the launcher, which
             # stops the agents itself, in order, after the world has stopped ticking.
-            proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=out, stderr=out,
-                                    start_new_session=True)
+            proc = subprocess.Popen(
+                cmd, stdin=subprocess.DEVNULL, stdout=out, stderr=out, start_new_session=True
+            )
         finally:
             if log_path:
                 out.close()  # type: ignore[union-attr]
@@ -165,6 +214,10 @@ class AgentProcesses:
             proc = self.procs.get(robot_id)
         if proc is not None and proc.poll() is None:
             proc.send_signal(signal.SIGKILL)
+
+    def exit_codes(self) -> dict[str, int | None]:
+        """Each agent's exit status (negative: killed by that signal)."""
+        return {rid: p.poll() for rid, p in self.procs.items()}
 
     def pids(self) -> list[int]:
         return [p.pid for p in self.procs.values()]
@@ -191,8 +244,9 @@ def run_dir_for(scenario: Scenario, out: str | None) -> Path:
     return Path("runs") / f"{scenario.name}-{stamp}"
 
 
-def make_sinks(args: argparse.Namespace, scenario: Scenario, run_dir: Path | None
-               ) -> tuple[list[Any], Path | None]:
+def make_sinks(
+    args: argparse.Namespace, scenario: Scenario, run_dir: Path | None
+) -> tuple[list[Any], Path | None]:
     sinks: list[Any] = []
     record = None
     if run_dir is not None:
@@ -205,8 +259,13 @@ def make_sinks(args: argparse.Namespace, scenario: Scenario, run_dir: Path | Non
 
         sinks.append(FoxgloveLive(args.live))
     for s in sinks:
-        s.start(scenario.text, scenario.name, [r.id for r in scenario.robots],
-                [r.role for r in scenario.robots], [o.id for o in scenario.objects])
+        s.start(
+            scenario.text,
+            scenario.name,
+            [r.id for r in scenario.robots],
+            [r.role for r in scenario.robots],
+            [o.id for o in scenario.objects],
+        )
     return sinks, record
 
 
@@ -220,12 +279,13 @@ def controllers_from_args(items: Sequence[str]) -> dict[str, str]:
     return out
 
 
-def run_processes(scenario: Scenario, args: argparse.Namespace, options: LoopOptions,
-                  logs: Path | None) -> dict[str, Any]:
+def run_processes(
+    scenario: Scenario, args: argparse.Namespace, options: LoopOptions, logs: Path | None
+) -> dict[str, Any]:
     import zenoh
 
     from robot_agent.zenoh_link import make_config
-    from world_server.server import serve
+    from world_server.server import StartupError, serve
 
     run = args.run_name or scenario.name
     specs = controllers_from_args(args.controller)
@@ -243,25 +303,37 @@ def run_processes(scenario: Scenario, args: argparse.Namespace, options: LoopOpt
     options.on_kill = agents.kill
     session = zenoh.open(conf)
     try:
+
         def spawn_all() -> None:
             for r in scenario.robots:
-                agents.spawn(run, r.id, agent_eps, args.zenoh_config,
-                             specs.get(r.id) or specs.get(r.role),
-                             logs / f"{r.id}.log")
+                agents.spawn(
+                    run,
+                    r.id,
+                    agent_eps,
+                    args.zenoh_config,
+                    specs.get(r.id) or specs.get(r.role),
+                    logs / f"{r.id}.log",
+                )
 
         try:
             summary = serve(scenario, session, run, options, on_ready=spawn_all)
-        except Exception as exc:
-            raise type(exc)(f"{exc} (agent logs: {logs})") from None
-        summary.update(processes=len(agents.procs), agent_pids=agents.pids(), logs=str(logs))
-        return summary
+        except StartupError as exc:
+            raise StartupError(f"{exc} (agent logs: {logs})") from None
     finally:
         agents.stop_all()
         session.close()
+    summary.update(
+        processes=len(agents.procs),
+        agent_pids=agents.pids(),
+        agent_exit_codes=agents.exit_codes(),
+        logs=str(logs),
+    )
+    return summary
 
 
-def run_inproc_cli(scenario: Scenario, args: argparse.Namespace, options: LoopOptions
-                   ) -> dict[str, Any]:
+def run_inproc_cli(
+    scenario: Scenario, args: argparse.Namespace, options: LoopOptions
+) -> dict[str, Any]:
     from robot_agent.main import load_controller
     from world_server.agentconfig import agent_configs
     from world_server.loop import run_inproc
@@ -282,15 +354,19 @@ def print_summary(summary: dict[str, Any], as_json: bool) -> None:
         print(json.dumps(summary))
         return
     ok = "SUCCESS" if summary["success"] else "FAILED"
-    print(f"{summary['scenario']}: {ok} ({summary['reason']}) after {summary['sim_time_s']:.2f} s "
-          f"simulated, {summary['wall_time_s']:.2f} s wall, {summary['ticks']} ticks, "
-          f"{summary['mode']}/{summary['clock']}, {summary['processes']} robot processes")
+    print(
+        f"{summary['scenario']}: {ok} ({summary['reason']}) after {summary['sim_time_s']:.2f} s "
+        f"simulated, {summary['wall_time_s']:.2f} s wall, {summary['ticks']} ticks, "
+        f"{summary['mode']}/{summary['clock']}, {summary['processes']} robot processes"
+    )
     for o in summary["objects"]:
         esc = "  ESCAPED" if o["escaped"] else ""
         print(f"  {o['id']}: {o['distance_to_goal']:.3f} m from the goal{esc}")
     d = summary["dropped_packets"]
-    print(f"  robot-obstacle contacts: {summary['robot_obstacle_contacts']}   dropped packets: "
-          f"{d['malformed']} malformed, {d['stale']} stale, {d['timeouts']} timeouts")
+    print(
+        f"  robot-obstacle contacts: {summary['robot_obstacle_contacts']}   dropped packets: "
+        f"{d['malformed']} malformed, {d['stale']} stale, {d['timeouts']} timeouts"
+    )
     print(f"  trajectory_sha256: {summary['trajectory_sha256']}")
     if summary.get("record"):
         print(f"  record: {summary['record']}")
@@ -321,13 +397,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     summary: dict[str, Any] | None = None
     try:
         sinks, record = make_sinks(args, scenario, run_dir)
-        options = LoopOptions(clock=args.clock, sinks=sinks, progress=progress,
-                              should_stop=stop.is_set)
+        options = LoopOptions(
+            clock=args.clock, sinks=sinks, progress=progress, should_stop=stop.is_set
+        )
         if args.mode == "inproc":
             summary = run_inproc_cli(scenario, args, options)
         else:
-            summary = run_processes(scenario, args, options,
-                                    (run_dir / "logs") if run_dir else None)
+            summary = run_processes(
+                scenario, args, options, (run_dir / "logs") if run_dir else None
+            )
             summary.update(mode="processes", clock=args.clock)
     except ScenarioError as exc:
         print(f"swarm run: {exc}", file=sys.stderr)

@@ -41,7 +41,7 @@ def serve(
     robots never came alive.
     """
     drops = DropCounter("world")
-    link = ZenohLink(session, run, agent_configs(scenario), scenario.robot_ids(), drops)
+    link = ZenohLink(session, run, agent_configs(scenario, run), scenario.robot_ids(), drops)
     state_pub = event_pub = None
     try:
         if monitor:

@@ -19,6 +19,7 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
+import msgpack
 import zenoh
 
 from robot_agent import keys
@@ -147,6 +148,9 @@ class ZenohLink:
     def kill(self, index: int) -> None:
         with self._cond:
             self._killed.add(index)
+        # Whoever runs the agent (a launcher on another host, Compose) need not be
+        # told: the agent kills itself on its own fault key.
+        self.session.put(keys.fault_key(self.run, self.ids[index]), msgpack.packb({"kill": True}))
 
     def lost(self) -> set[int]:
         with self._cond:

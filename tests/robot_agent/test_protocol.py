@@ -1,0 +1,111 @@
+"""The wire format: round trips, and every kind of bad packet is refused by kind."""
+
+from __future__ import annotations
+
+import math
+
+import msgpack
+import pytest
+
+from robot_agent.interfaces import Message, Neighbour, Pose, SensePacket
+from robot_agent.protocol import (
+    VERSION,
+    ActPacket,
+    PacketError,
+    decode_act,
+    decode_sense,
+    encode_act,
+    encode_sense,
+)
+
+SENSE = SensePacket(
+    tick=7, time=0.35, ranges=(0.15, 0.0312, 0.1), neighbours=(Neighbour("G1", 0.25, -1.5),),
+    heading=0.5, v=0.1, omega=-0.2, inbox=(Message("G2", {"kind": "order", "to": "G1"}),),
+    pose=None,
+)
+ACT = ActPacket("G1", 7, 0.1, -0.3, ({"kind": "state", "s": "stop"},), "stop")
+
+
+def sense_dict(**changes: object) -> dict[str, object]:
+    d = msgpack.unpackb(encode_sense(SENSE))
+    d.update(changes)
+    return d
+
+
+def act_dict(**changes: object) -> dict[str, object]:
+    d = msgpack.unpackb(encode_act(ACT))
+    d.update(changes)
+    return d
+
+
+def test_sense_round_trip_is_exact() -> None:
+    assert decode_sense(encode_sense(SENSE)) == SENSE
+    leader = SensePacket(**{**{f: getattr(SENSE, f) for f in SENSE.__dataclass_fields__},
+                            "pose": Pose(2.3, 1.0, 0.1)})
+    assert decode_sense(encode_sense(leader)).pose == Pose(2.3, 1.0, 0.1)
+
+
+def test_act_round_trip_is_exact() -> None:
+    assert decode_act(encode_act(ACT)) == ACT
+
+
+@pytest.mark.parametrize(
+    ("data", "kind"),
+    [
+        (b"\xc1\xff\x00garbage", "malformed"),
+        (b"", "malformed"),
+        (msgpack.packb([1, 2, 3]), "malformed"),
+        (msgpack.packb(sense_dict(ver=VERSION + 1)), "version"),
+        (msgpack.packb({k: v for k, v in sense_dict().items() if k != "ranges"}), "missing"),
+        (msgpack.packb(sense_dict(ranges=[0.1, math.nan])), "nonfinite"),
+        (msgpack.packb(sense_dict(heading=math.inf)), "nonfinite"),
+        (msgpack.packb(sense_dict(ranges=[0.1, "x"])), "malformed"),
+        (msgpack.packb(sense_dict(tick=-1)), "malformed"),
+        (msgpack.packb(sense_dict(tick=True)), "malformed"),
+        (msgpack.packb(sense_dict(nbrs=[["G1", 0.2]])), "malformed"),
+        (msgpack.packb(sense_dict(nbrs=[["G1", 0.2, math.nan]])), "nonfinite"),
+        (msgpack.packb(sense_dict(inbox=[["G2", {"x": math.nan}]])), "nonfinite"),
+        (msgpack.packb(sense_dict(inbox=[["G2", "not a map"]])), "malformed"),
+        (msgpack.packb(sense_dict(odom=[0.1])), "malformed"),
+        (b"\x00" * (2 << 20), "malformed"),
+    ],
+)
+def test_bad_sense_packets_are_refused_by_kind(data: bytes, kind: str) -> None:
+    with pytest.raises(PacketError) as err:
+        decode_sense(data)
+    assert err.value.kind == kind
+
+
+@pytest.mark.parametrize(
+    ("changes", "kind"),
+    [
+        ({"ver": 0}, "version"),
+        ({"v": math.nan}, "nonfinite"),
+        ({"omega": -math.inf}, "nonfinite"),
+        ({"v": "fast"}, "malformed"),
+        ({"id": 5}, "malformed"),
+        ({"outbox": [{"deep": [[[[[[[[[[[1]]]]]]]]]]]}]}, "nonfinite"),
+        ({"outbox": [1, 2]}, "malformed"),
+        ({"state": None}, "malformed"),
+    ],
+)
+def test_bad_act_packets_are_refused_by_kind(changes: dict[str, object], kind: str) -> None:
+    with pytest.raises(PacketError) as err:
+        decode_act(msgpack.packb(act_dict(**changes)))
+    assert err.value.kind == kind
+
+
+def test_act_missing_field_and_unknown_id() -> None:
+    d = act_dict()
+    del d["tick"]
+    with pytest.raises(PacketError) as err:
+        decode_act(msgpack.packb(d))
+    assert err.value.kind == "missing"
+    with pytest.raises(PacketError) as err:
+        decode_act(encode_act(ACT), known_ids=frozenset({"G2"}))
+    assert err.value.kind == "unknown_id"
+
+
+def test_ints_are_accepted_as_numbers() -> None:
+    p = decode_sense(msgpack.packb(sense_dict(ranges=[0, 1], heading=0)))
+    assert p.ranges == (0.0, 1.0) and isinstance(p.heading, float)

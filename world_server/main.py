@@ -1,0 +1,107 @@
+"""``world-server``: the world of one run, for agents started elsewhere.
+
+    world-server paper-one-obstacle --listen tcp/0.0.0.0:7447
+    # on each robot host:
+    robot-agent --run paper-one-obstacle --id G3 --connect tcp/<world-host>:7447
+
+It waits until every robot of the scenario holds its liveliness token, runs
+the scenario, and prints the summary (``--json``: as the last line of stdout).
+Exit status: 0 success, 1 the transport failed, 2 usage or scenario error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import signal
+import sys
+import threading
+from pathlib import Path
+from typing import Any
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="world-server", description=__doc__.split("\n\n")[0])
+    p.add_argument("scenario", help="a built-in scenario name or a path to a scenario TOML file")
+    p.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
+                   help="where the embedded router listens (default tcp/127.0.0.1:7447)")
+    p.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+                   help="join an existing Zenoh router as a client instead")
+    p.add_argument("--zenoh-config", metavar="FILE", help="Zenoh config file (JSON5)")
+    p.add_argument("--run", dest="run_name", help="run name (default: the scenario's name)")
+    p.add_argument("--clock", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument("--record", metavar="PATH", help="write an MCAP record there")
+    p.add_argument("--startup-timeout", type=float, default=120.0, metavar="S",
+                   help="seconds to wait for every robot to come alive (default 120)")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    return p.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="world-server: %(levelname)s %(message)s")
+    from world_server.scenario import ScenarioError, load_scenario
+
+    try:
+        scenario = load_scenario(args.scenario)
+    except ScenarioError as exc:
+        print(f"world-server: {exc}", file=sys.stderr)
+        return 2
+    import zenoh
+
+    from robot_agent.zenoh_link import ZenohConfigError, make_config
+    from world_server.loop import LoopOptions
+    from world_server.server import StartupError, serve
+
+    try:
+        if args.connect:
+            conf = make_config("client", connect=args.connect, config_file=args.zenoh_config)
+        else:
+            conf = make_config("router", listen=args.listen or ["tcp/127.0.0.1:7447"],
+                               config_file=args.zenoh_config)
+    except ZenohConfigError as exc:
+        print(f"world-server: {exc}", file=sys.stderr)
+        return 2
+    stop = threading.Event()
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, lambda *_: stop.set())
+    sinks: list[Any] = []
+    if args.record:
+        from world_server.recorder import McapRecorder
+
+        Path(args.record).parent.mkdir(parents=True, exist_ok=True)
+        rec = McapRecorder(Path(args.record))
+        rec.start(scenario.text, scenario.name, [r.id for r in scenario.robots],
+                  [r.role for r in scenario.robots], [o.id for o in scenario.objects])
+        sinks.append(rec)
+    summary: dict[str, Any] | None = None
+    try:
+        session = zenoh.open(conf)
+    except Exception as exc:
+        print(f"world-server: cannot open a Zenoh session: {exc}", file=sys.stderr)
+        return 1
+    try:
+        logging.info("waiting for %d robots of %s", len(scenario.robots), scenario.name)
+        summary = serve(scenario, session, args.run_name or scenario.name,
+                        LoopOptions(clock=args.clock, sinks=sinks, should_stop=stop.is_set),
+                        startup_timeout=args.startup_timeout)
+    except StartupError as exc:
+        print(f"world-server: {exc}", file=sys.stderr)
+        return 1
+    finally:
+        for sink in sinks:
+            sink.close(summary or {"success": False, "reason": "crashed"})
+        session.close()
+    summary.update(mode="processes", clock=args.clock, processes=0, record=args.record)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        ok = "SUCCESS" if summary["success"] else "FAILED"
+        print(f"{scenario.name}: {ok} ({summary['reason']}) after {summary['sim_time_s']:.2f} s, "
+              f"trajectory_sha256 {summary['trajectory_sha256']}")
+    return 0 if summary["success"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
