@@ -17,6 +17,7 @@ import sys
 from typing import Any
 
 from swarm_tools.run import add_run_arguments, load_for_cli, run_inproc_cli, run_processes
+
 from world_server.loop import LoopOptions
 from world_server.scenario import ScenarioError
 
@@ -43,6 +44,12 @@ def rtf(summary: dict[str, Any]) -> float:
     return summary["sim_time_s"] / wall if wall > 0 else float("inf")
 
 
+def describe(summary: dict[str, Any]) -> str:
+    ticks, wall = summary["ticks"], summary["wall_time_s"]
+    return (f"{rtf(summary):8.1f}x real time  ({ticks} ticks in {wall:.2f} s, "
+            f"{1e3 * wall / max(ticks, 1):.3f} ms/tick")
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     try:
         scenario = load_for_cli(args.scenario, [*args.set, f"max_time={args.sim_time}"])
@@ -58,18 +65,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
     )
     inproc = run_inproc_cli(scenario, args, LoopOptions())
     r_in = rtf(inproc)
-    print(
-        f"inproc:    {r_in:8.1f}x real time  ({inproc['ticks']} ticks in "
-        f"{inproc['wall_time_s']:.2f} s, {1e3 * inproc['wall_time_s'] / max(inproc['ticks'], 1):.3f}"
-        f" ms/tick)"
-    )
+    print(f"inproc:    {describe(inproc)})")
     procs = run_processes(scenario, args, LoopOptions(), None)
     r_pr = rtf(procs)
-    print(
-        f"processes: {r_pr:8.1f}x real time  ({procs['ticks']} ticks in "
-        f"{procs['wall_time_s']:.2f} s, {1e3 * procs['wall_time_s'] / max(procs['ticks'], 1):.3f}"
-        f" ms/tick, {procs['processes']} robot processes)"
-    )
+    print(f"processes: {describe(procs)}, {procs['processes']} robot processes)")
     ratio = r_in / r_pr if r_pr > 0 else float("inf")
     print(f"ratio inproc/processes: {ratio:.1f}")
     same = inproc["trajectory_sha256"] == procs["trajectory_sha256"]

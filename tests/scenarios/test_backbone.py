@@ -7,12 +7,11 @@ strategy (tests/scenarios/test_transport.py does that).
 
 from __future__ import annotations
 
+import json
 import signal
 import subprocess
 import sys
 import time
-
-import json
 
 import msgpack
 
@@ -67,7 +66,8 @@ def test_garbage_and_hostile_packets_are_dropped_counted_and_harmless() -> None:
         wait_for(lambda: len(agent_pids(run)) == 16, 60, "16 agents")
         ticks: list[int] = []
         state_sub = session.declare_subscriber(
-            keys.state_key(run), lambda s: ticks.append(msgpack.unpackb(s.payload.to_bytes())["tick"]))
+            keys.state_key(run),
+            lambda s: ticks.append(msgpack.unpackb(s.payload.to_bytes())["tick"]))
         wait_for(lambda: len(ticks) > 5, 60, "the run to tick")
         good_act = {"ver": 1, "id": "G1", "tick": 0, "v": 0.2, "omega": 0.0, "outbox": [],
                     "state": "x"}
