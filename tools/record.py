@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import math
-import struct
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property
@@ -19,7 +18,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from mcap.exceptions import McapError
 from mcap.records import Attachment, Channel, Chunk, Footer, Message, Metadata
 from mcap.stream_reader import StreamReader, breakup_chunk
 
@@ -76,6 +74,12 @@ class Record:
     """The world's summary; None if the run's end is not in the file."""
     recorded_hash: str | None
     """``trajectory_sha256`` the recorder computed while writing; None if cut short."""
+    hash_covers: str
+    """What ``recorded_hash`` covers: ``ticks`` (every recorded tick) or
+    ``initial+ticks`` (the t = 0 poses first, as the world loop hashes them)."""
+    initial_robot_poses: np.ndarray | None
+    """(N, 3) t = 0 poses the scenario resolves to, if the recorder could tell."""
+    initial_object_poses: np.ndarray | None
     chunks_read: int
     """Complete chunks read."""
     damage: str | None
@@ -151,8 +155,8 @@ def _read(path: Path, size: int, f: Any) -> Record:
         elif topic == rec.TOPIC_EVENT:
             fields = {k: v for k, v in body.items() if k not in ("time", "kind")}
             events.append(Event(float(body["time"]), str(body["kind"]), fields))
-        elif topic == rec.TOPIC_START and start is None:
-            start = body
+        elif topic == rec.TOPIC_START:
+            start = {**(start or {}), **body}  # the full start; metadata was the preview
         elif topic == rec.TOPIC_SUMMARY:
             closing = body
 
@@ -163,6 +167,7 @@ def _read(path: Path, size: int, f: Any) -> Record:
         elif isinstance(r, Message):
             on_message(r)
         elif isinstance(r, Metadata) and r.name == rec.METADATA_START and start is None:
+            # Written before any chunk, so even a file cut right after the start names its run.
             md = r.metadata
             start = {
                 "format": int(md.get("format", "1")),
@@ -181,7 +186,7 @@ def _read(path: Path, size: int, f: Any) -> Record:
             r = next(it)
         except StopIteration:
             break
-        except (McapError, struct.error, ValueError, OSError, MemoryError) as exc:
+        except Exception as exc:  # whatever a damaged byte stream makes the parser raise
             damage = (
                 f"unreadable after byte {good_until} of {size} ({_describe(exc)}); "
                 f"{chunks} complete chunk(s) read"
@@ -200,7 +205,7 @@ def _read(path: Path, size: int, f: Any) -> Record:
                     footer = True
                 else:
                     on_record(r)
-        except (McapError, struct.error, ValueError, KeyError, TypeError) as exc:
+        except Exception as exc:  # lz4, CRC, JSON or a missing field: the chunk is damaged
             damage = (
                 f"chunk {chunks + 1} after byte {good_until} of {size} is corrupt "
                 f"({_describe(exc)}); {chunks} complete chunk(s) read"
@@ -211,6 +216,8 @@ def _read(path: Path, size: int, f: Any) -> Record:
         damage = f"file ends without its summary section after {chunks} chunk(s)"
 
     if start is None:
+        if damage is not None:
+            raise RecordError(f"{path}: cut short before the run started ({damage})")
         raise RecordError(f"{path}: an MCAP file, but no swarm run start in it")
     if int(start.get("format", 1)) > rec.RECORD_FORMAT:
         raise RecordError(
@@ -237,6 +244,14 @@ def _read(path: Path, size: int, f: Any) -> Record:
             break
     ticks = ticks[:t_count]
     summary = closing.get("summary") if closing else None
+    init_r = init_o = None
+    initial = start.get("initial")
+    if isinstance(initial, dict):
+        try:
+            init_r = np.array(initial["robots"], dtype=np.float64).reshape(n, 3)
+            init_o = np.array(initial["objects"], dtype=np.float64).reshape(m, 3)
+        except (KeyError, ValueError, TypeError):
+            init_r = init_o = None
     return Record(
         path=path,
         scenario_name=str(start.get("name", "")),
@@ -254,6 +269,9 @@ def _read(path: Path, size: int, f: Any) -> Record:
         events=tuple(events),
         summary=summary if isinstance(summary, dict) else None,
         recorded_hash=closing.get("trajectory_sha256") if closing else None,
+        hash_covers=str(closing.get("hash_covers", "ticks")) if closing else "ticks",
+        initial_robot_poses=init_r,
+        initial_object_poses=init_o,
         chunks_read=chunks,
         damage=damage,
         bytes_read=good_until,
@@ -261,9 +279,20 @@ def _read(path: Path, size: int, f: Any) -> Record:
     )
 
 
-def recompute_hash(record: Record) -> str:
-    """``trajectory_sha256`` over the record's ticks (see ``world_server.trajhash``)."""
+def recompute_hash(record: Record, covers: str | None = None) -> str:
+    """``trajectory_sha256`` from the recorded poses (see ``world_server.trajhash``).
+
+    ``covers`` is ``ticks`` or ``initial+ticks``; by default what the record's
+    own hash covers, so the result is comparable to the world's summary.
+    """
+    covers = covers or record.hash_covers
     h = TrajectoryHash()
+    if covers == "initial+ticks":
+        if record.initial_robot_poses is None or record.initial_object_poses is None:
+            raise ValueError("the record holds no t = 0 poses to hash")
+        h.update(record.initial_robot_poses, record.initial_object_poses)
+    elif covers != "ticks":
+        raise ValueError(f"unknown hash coverage {covers!r}")
     for k in range(record.n_ticks):
         h.update(record.robot_poses[k], record.object_poses[k])
     return h.hexdigest()
@@ -378,6 +407,7 @@ def demo_run(
     gap = eps / 2
     o1 = r + radii[0] + gap
     obj = np.array([[x0 - o1, y0, 0.0], [x0 - o1 - radii[0] - radii[1] - gap, y0, 0.0]])
+    initial_robots, initial_objects = pose.copy(), obj.copy()
     states = ["stop"] * len(ids)
     frames: list[Any] = []
     events: list[tuple[int, float, str, dict[str, Any]]] = []
@@ -518,7 +548,13 @@ def demo_run(
         states[1] = "stop"
     t_end = frames[-1].time
     events.append((len(frames) - 1, t_end, "success", {"objects_in_goal": len(obj)}))
+    # As the world loop does: the t = 0 poses the scenario resolves to, then every tick.
+    from world_server.recorder import initial_poses
+
     h = TrajectoryHash()
+    h.update(
+        *(initial_poses(DEMO_SCENARIO, ids, ("O1", "O2")) or (initial_robots, initial_objects))
+    )
     for f in frames:
         h.update(f.robot_poses, f.object_poses)
     summary = {
@@ -527,7 +563,7 @@ def demo_run(
         "time": t_end,
         "ticks": len(frames),
         "trajectory_sha256": h.hexdigest(),
-        "drops": {"malformed": 0, "stale": 3},
+        "dropped_packets": {"malformed": 0, "stale": 3, "timeouts": 0},
     }
     return DemoRun(
         DEMO_SCENARIO,

@@ -83,7 +83,7 @@ ROLE_COLOURS: dict[str, tuple[float, float, float]] = {
     "leader": (0.84, 0.15, 0.16),
     "pusher": (0.12, 0.39, 0.80),
     "guider": (0.17, 0.63, 0.17),
-    "object": (0.96, 0.55, 0.05),
+    "object": (0.72, 0.50, 0.28),  # cardboard brown: clear of every state colour
 }
 #: Guiders of row 2 (the leader's left) are drawn in a second shade of green.
 ROW2_GUIDER_COLOUR = (0.09, 0.55, 0.55)
@@ -114,7 +114,7 @@ _STATE_ALIASES = {
     "push": "pushing",
 }
 _EXTRA_COLOURS = (
-    (0.55, 0.34, 0.29),
+    (0.25, 0.25, 0.50),
     (0.89, 0.47, 0.76),
     (0.74, 0.74, 0.13),
     (0.09, 0.75, 0.81),
@@ -512,6 +512,30 @@ def event_log(time: float, kind: str, fields: Mapping[str, Any]) -> fm.Log:
 # ---------------------------------------------------------------- the recorder
 
 
+def initial_poses(
+    text: str, robot_ids: Sequence[str], object_ids: Sequence[str]
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """The t = 0 poses the scenario resolves to, in the given id order, or None.
+
+    Robots stand at their formation pose (heading wrapped to (-pi, pi] as the
+    world reports it); objects at their position with theta 0.
+    """
+    try:
+        from world_server.scenario import load_scenario_text
+        from world_server.sensors import wrap_angle
+
+        s = load_scenario_text(text, "<record>")
+        rob = {r.id: (r.x, r.y, r.theta) for r in s.robots}
+        obj = {o.id: (o.x, o.y, 0.0) for o in s.objects}
+        robots = np.array([rob[i] for i in robot_ids], dtype=np.float64).reshape(-1, 3)
+        objects = np.array([obj[i] for i in object_ids], dtype=np.float64).reshape(-1, 3)
+        robots[:, 2] = wrap_angle(robots[:, 2])
+        return robots, objects
+    except Exception as exc:  # no loader, a text it refuses, ids it does not know
+        log.debug("no t = 0 poses from the scenario: %s", exc)
+        return None
+
+
 def _json_default(obj: Any) -> Any:
     if isinstance(obj, np.ndarray):
         return obj.tolist()
@@ -610,6 +634,8 @@ class McapRecorder:
         self._with_scene = scene
         self._channels: dict[str, int] = {}
         self._hash = TrajectoryHash()
+        self._hash_initial: TrajectoryHash | None = None
+        self._initial: dict[str, list[list[float]]] | None = None
         self._ticks = 0
         self._last_time = 0.0
         self._last_flush_time = 0.0
@@ -701,7 +727,8 @@ class McapRecorder:
                 self._channels[topic] = w.register_channel(
                     topic=topic, message_encoding=s.encoding, schema_id=sid
                 )
-        start = {
+        self._prev_states = ("silent",) * len(self._robot_ids)
+        start: dict[str, Any] = {
             "format": RECORD_FORMAT,
             "name": scenario_name,
             "scenario": scenario_text,
@@ -709,6 +736,13 @@ class McapRecorder:
             "roles": list(roles),
             "object_ids": list(object_ids),
         }
+        initial = initial_poses(scenario_text, robot_ids, object_ids)
+        if initial is not None:
+            robots0, objects0 = initial
+            self._hash_initial = TrajectoryHash()
+            self._hash_initial.update(robots0, objects0)
+            self._initial = {"robots": robots0.tolist(), "objects": objects0.tolist()}
+            start["initial"] = self._initial
         w.add_metadata(
             METADATA_START,
             {
@@ -742,6 +776,8 @@ class McapRecorder:
         robots = np.asarray(frame.robot_poses, dtype=np.float64)
         objects = np.asarray(frame.object_poses, dtype=np.float64)
         self._hash.update(robots, objects)
+        if self._hash_initial is not None:
+            self._hash_initial.update(robots, objects)
         t = float(frame.time)
         prev = self._prev_states
         if prev is not None:
@@ -782,9 +818,22 @@ class McapRecorder:
     def _close(self, summary: Mapping[str, Any]) -> None:
         if not self._started:
             return
+        # The world may hash its poses before tick 0 too, which no sink is
+        # shown; the recorder hashed the scenario's t = 0 poses alongside, and
+        # says which digest reproduces the world's, if either does.
+        world_hash = summary.get("trajectory_sha256")
+        covers = "ticks"
+        digest = self.trajectory_sha256
+        if (
+            self._hash_initial is not None
+            and world_hash != digest
+            and world_hash == self._hash_initial.hexdigest()
+        ):
+            covers, digest = "initial+ticks", self._hash_initial.hexdigest()
         body = {
             "summary": dict(summary),
-            "trajectory_sha256": self.trajectory_sha256,
+            "trajectory_sha256": digest,
+            "hash_covers": covers,
             "ticks": self._ticks,
             "time": self._last_time,
         }

@@ -1,0 +1,155 @@
+"""``swarm plot RECORD [-o PNG]``: every trajectory of a run on the arena (the paper's Fig. 9)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from matplotlib.lines import Line2D
+from matplotlib.patches import Circle
+from swarm_tools import draw
+from swarm_tools.record import Record, load
+
+from world_server.recorder import ROLE_COLOURS
+
+WIDTH_IN = 12.0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "plot",
+        help="PNG of every robot's and object's trajectory",
+        description="Draw the arena, obstacles, goal and every robot's and object's "
+        "trajectory, coloured by role, with start (hollow) and end (filled) markers.",
+    )
+    p.add_argument("record", help="run record (.mcap)")
+    p.add_argument("-o", "--output", help="PNG to write (default: the record's path with .png)")
+    p.set_defaults(func=run)
+
+
+def render(record: Record, out: Path) -> Path:
+    box = draw.arena_box(record)
+    g = record.geometry
+    ax_w = WIDTH_IN - 1.0
+    ax_h = ax_w * box.height / box.width
+    legend_in, title_in = 0.4, 0.45
+    fig = draw.new_figure(WIDTH_IN, ax_h + legend_in + title_in + 0.4)
+    H = fig.get_figheight()
+    ax = fig.add_axes((0.7 / WIDTH_IN, (legend_in + 0.4) / H, ax_w / WIDTH_IN, ax_h / H))
+    draw.style_axes(ax, box)
+    draw.draw_static(ax, record)
+    cols = draw.colours(record)
+    r = g.robot_radius
+    T = record.n_ticks
+    ppm = draw.points_per_metre(fig, ax, box)
+    font = max(4.0, min(7.0, 0.8 * r * ppm))
+    if T:
+        for k, rid in enumerate(record.robot_ids):
+            xy = record.robot_poses[:, k, :2]
+            ax.plot(xy[:, 0], xy[:, 1], color=cols[k], linewidth=0.9, alpha=0.85, zorder=2)
+            ax.add_patch(
+                Circle(xy[0], r, facecolor="none", edgecolor=cols[k], linewidth=1.0, zorder=3)
+            )
+            ax.add_patch(
+                Circle(xy[-1], r, facecolor=cols[k], edgecolor="black", linewidth=0.6, zorder=4)
+            )
+            dead = record.states[-1][k] == "dead" if record.states[-1] else False
+            ax.text(
+                *xy[-1],
+                rid + ("\u2020" if dead else ""),
+                ha="center",
+                va="center",
+                fontsize=font,
+                color="white",
+                fontweight="bold",
+                zorder=5,
+                clip_on=True,
+            )
+        oc = ROLE_COLOURS["object"]
+        for j, oid in enumerate(record.object_ids):
+            ro = g.object_radii[j] if j < len(g.object_radii) else r
+            xy = record.object_poses[:, j, :2]
+            ax.plot(xy[:, 0], xy[:, 1], color=oc, linewidth=4.0, alpha=0.45, zorder=1.8)
+            ax.add_patch(
+                Circle(
+                    xy[0],
+                    ro,
+                    facecolor="none",
+                    edgecolor=oc,
+                    linewidth=1.2,
+                    linestyle="--",
+                    zorder=3,
+                )
+            )
+            ax.add_patch(
+                Circle(
+                    xy[-1],
+                    ro,
+                    facecolor=oc,
+                    edgecolor=(0.40, 0.25, 0.10),
+                    linewidth=0.8,
+                    zorder=4,
+                    alpha=0.9,
+                )
+            )
+            ax.text(*xy[-1], oid, ha="center", va="center", fontsize=font, zorder=5, clip_on=True)
+    handles = draw.role_handles(record, lines=True)
+    handles += [
+        Line2D(
+            [],
+            [],
+            linestyle="none",
+            marker="o",
+            markersize=7,
+            markerfacecolor="none",
+            markeredgecolor="black",
+            label="start",
+        ),
+        Line2D(
+            [],
+            [],
+            linestyle="none",
+            marker="o",
+            markersize=7,
+            markerfacecolor="black",
+            markeredgecolor="black",
+            label="end",
+        ),
+        *draw.scene_handles(record),
+    ]
+    fig.legend(
+        handles=handles,
+        loc="lower center",
+        ncol=min(len(handles), 9),
+        fontsize=8,
+        frameon=False,
+        bbox_to_anchor=(0.5, 0.02),
+    )
+    ax.set_title(
+        f"{record.scenario_name}: trajectories over {record.duration:.1f} s "
+        f"({record.n_ticks} ticks), {draw.outcome(record)}",
+        fontsize=10,
+    )
+    draw.save_png(fig, out)
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    record, err = load(args.record)
+    if record is None:
+        print(f"swarm plot: {err}", file=sys.stderr)
+        return 2
+    if record.damage:
+        print(
+            f"swarm plot: warning: {record.damage}; plotting the {record.n_ticks} readable ticks",
+            file=sys.stderr,
+        )
+    out = Path(args.output) if args.output else draw.default_output(args.record, ".png")
+    try:
+        render(record, out)
+    except OSError as exc:
+        print(f"swarm plot: cannot write {out}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    print(out)
+    return 0
