@@ -434,12 +434,11 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def write_plot(record: Path, png: Path) -> str | None:
+    from swarm_tools.plot import render
+    from swarm_tools.record import read_record
+
     try:
-        from swarm_tools.plot import plot_record
-    except ImportError:
-        return None
-    try:
-        plot_record(record, png)
+        render(read_record(record), png)
     except Exception as exc:  # a picture must never cost the user the run's summary
         print(f"swarm run: could not draw {png}: {exc}", file=sys.stderr)
         return None
