@@ -61,10 +61,16 @@ def static_segments(
 class RangeRing:
     """The range ring of every robot, computed in one vectorised pass.
 
-    Built once per world with the static geometry; :meth:`read` is called
-    once per tick. Rays go from each robot's centre along its heading plus
-    each sensor angle; targets are the static segments, the other robots and
-    the objects (circles).
+    Built once per world with what does not move (the static segments, the
+    number of robots, the objects' radii); :meth:`read` is called once per
+    tick. Rays go from each robot's centre along its heading plus each sensor
+    angle; targets are the static segments, the other robots and the objects
+    (circles).
+
+    Only nearby targets are intersected: a target whose closest point is
+    farther than ``r + s_max`` from a robot's centre cannot change any of its
+    readings, so a broad phase over (robot, target) pairs keeps a handful of
+    pairs and the rays are intersected with those alone.
     """
 
     def __init__(
@@ -74,88 +80,149 @@ class RangeRing:
         sensor_angles: Sequence[float],
         seg_start: np.ndarray,
         seg_edge: np.ndarray,
+        n_robots: int,
+        object_radii: Sequence[float] | np.ndarray,
     ) -> None:
         """``radius``: r of every robot, m. ``sensing_range``: s_max from the surface, m.
         ``sensor_angles``: ray directions in the robot frame, rad.
-        ``seg_start``/``seg_edge``: (S, 2) static segments, as from :func:`static_segments`."""
+        ``seg_start``/``seg_edge``: (S, 2) static segments, as from :func:`static_segments`.
+        ``n_robots``: N. ``object_radii``: (M,) m, in the order :meth:`read` gets them."""
         self.radius = float(radius)
         self.sensing_range = float(sensing_range)
         self.angles = np.asarray(sensor_angles, dtype=np.float64)
-        self.seg_start = np.ascontiguousarray(seg_start, dtype=np.float64)
-        self.seg_edge = np.ascontiguousarray(seg_edge, dtype=np.float64)
-        # Nothing beyond r + s_max along a ray can change a reading.
-        self._reach = self.radius + self.sensing_range
+        self.n_robots = int(n_robots)
+        reach = self.radius + self.sensing_range  # nothing farther changes a reading
+        self._reach = reach
 
-    def read(
-        self,
-        robot_xy: np.ndarray,
-        robot_theta: np.ndarray,
-        object_xy: np.ndarray,
-        object_r: np.ndarray,
-    ) -> np.ndarray:
+        # Segments, plus one dummy segment that every robot's broad phase keeps
+        # (its box is the whole plane) and that is too far away to matter (a
+        # unit segment a million metres off): every robot then has at least one
+        # pair, which lets one reduceat fold the pairs into readings.
+        start = np.asarray(seg_start, dtype=np.float64).reshape(-1, 2)
+        edge = np.asarray(seg_edge, dtype=np.float64).reshape(-1, 2)
+        start = np.vstack((start, [[1e6, 1e6]]))
+        edge = np.vstack((edge, [[1.0, 1.0]]))
+        self._sx, self._sy = start[:, 0].copy(), start[:, 1].copy()
+        self._ex, self._ey = edge[:, 0].copy(), edge[:, 1].copy()
+        # Broad phase: the segment's bounding box grown by the reach.
+        self._bcx = start[:, 0] + edge[:, 0] / 2
+        self._bcy = start[:, 1] + edge[:, 1] / 2
+        self._bhx = np.abs(edge[:, 0]) / 2 + reach
+        self._bhy = np.abs(edge[:, 1]) / 2 + reach
+        self._bhx[-1] = self._bhy[-1] = np.inf
+
+        # Circles: robots, then objects. Broad phase on centre distance; a robot
+        # keeps its own circle there too (so it always has a pair) and drops it
+        # in the narrow phase.
+        self._radii = np.concatenate((np.full(self.n_robots, self.radius),
+                                      np.asarray(object_radii, dtype=np.float64)))
+        self._radii2 = self._radii**2
+        self._reach2 = (reach + self._radii) ** 2
+        self._first = np.arange(self.n_robots)
+
+        # Ray directions in world frame come from the heading by rotation.
+        self._ca = np.cos(self.angles)
+        self._sa = np.sin(self.angles)
+
+    def _starts(self, rows: np.ndarray) -> np.ndarray:
+        """Index of each robot's first pair in ``rows`` (ascending, every robot present)."""
+        starts: np.ndarray = np.searchsorted(rows, self._first)
+        return starts
+
+    def read(self, centres: np.ndarray, robot_theta: np.ndarray) -> np.ndarray:
         """Noise-free readings, (N, K) float64 in m, in ``[0, s_max]``.
 
-        ``robot_xy`` (N, 2) and ``robot_theta`` (N,) are the robots' poses
-        (map frame, m and rad); ``object_xy`` (M, 2) and ``object_r`` (M,)
-        the objects' centres and radii, m.
+        ``centres`` (N + M, 2) are the circles' centres, map frame, m: the N
+        robots' first, then the M objects'. ``robot_theta`` (N,) are the
+        robots' headings, rad.
         """
-        n = robot_xy.shape[0]
-        phi = robot_theta[:, None] + self.angles[None, :]  # (N, K)
-        dx = np.cos(phi)
-        dy = np.sin(phi)
-        best = np.full(phi.shape, self._reach)
+        n = self.n_robots
+        cx = centres[:, 0]
+        cy = centres[:, 1]
+        x = cx[:n]
+        y = cy[:n]
+        ch = np.cos(robot_theta)[:, None]
+        sh = np.sin(robot_theta)[:, None]
+        # (N, K) unit ray directions, map frame: rotate the sensor angles by the heading.
+        dx = ch * self._ca - sh * self._sa
+        dy = sh * self._ca + ch * self._sa
+        # inf and nan below stand for "no hit" and are expected.
+        with np.errstate(divide="ignore", invalid="ignore"):
+            # Segments. Solve c + t d = p + u e with 2-D cross products:
+            # t = (p x e) / (d x e), u = (p x d) / (d x e), p from the centre c.
+            rows, seg = np.nonzero(
+                (np.abs(x[:, None] - self._bcx) <= self._bhx)
+                & (np.abs(y[:, None] - self._bcy) <= self._bhy)
+            )
+            px = (self._sx[seg] - x[rows])[:, None]
+            py = (self._sy[seg] - y[rows])[:, None]
+            ex = self._ex[seg][:, None]
+            ey = self._ey[seg][:, None]
+            rdx = dx[rows]
+            rdy = dy[rows]
+            inv = 1.0 / (rdx * ey - rdy * ex)  # (P, K)
+            t = (px * ey - py * ex) * inv
+            u = (px * rdy - py * rdx) * inv
+            # A ray parallel to a segment (d x e = 0) gets inf/nan and fails these
+            # tests; it meets the segment's neighbours at the shared end point
+            # instead. The slack on u keeps a ray through a vertex from slipping
+            # between the two edges by rounding.
+            miss = ~((t >= 0.0) & (u >= -_U_SLACK) & (u <= 1.0 + _U_SLACK))
+            t[miss] = np.inf
+            best = np.minimum.reduceat(t, self._starts(rows), axis=0)
 
-        # Segments: solve c + t d = p + u e for (t, u); hit if t >= 0, 0 <= u <= 1.
-        if self.seg_start.shape[0]:
-            px = self.seg_start[None, :, 0] - robot_xy[:, 0, None]  # (N, S)
-            py = self.seg_start[None, :, 1] - robot_xy[:, 1, None]
-            ex = self.seg_edge[:, 0]
-            ey = self.seg_edge[:, 1]
-            denom = dx[:, :, None] * ey - dy[:, :, None] * ex  # (N, K, S)
-            t_num = (px * ey - py * ex)[:, None, :]
-            u_num = px[:, None, :] * dy[:, :, None] - py[:, None, :] * dx[:, :, None]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                t = t_num / denom
-                u = u_num / denom
-            # A ray parallel to a segment (denom 0) gives inf/nan and fails these tests;
-            # it meets the segment's neighbours at the shared end point instead. The
-            # slack on u keeps a ray through a vertex from slipping between the two
-            # edges by rounding.
-            hit = (t >= 0.0) & (u >= -_U_SLACK) & (u <= 1.0 + _U_SLACK)
-            best = np.minimum(best, np.where(hit, t, np.inf).min(axis=2))
+            # Circles: |t d - w|^2 = R^2, w the circle's centre from the robot's:
+            # t^2 - 2 b t + c0 = 0 with b = d.w, c0 = |w|^2 - R^2; near root
+            # t = b - sqrt(b^2 - c0). With the origin outside the circle (c0 > 0)
+            # the ray hits it iff b^2 >= c0 and b >= 0 (else it misses or the
+            # circle is behind).
+            wx = cx[None, :] - x[:, None]  # (N, C)
+            wy = cy[None, :] - y[:, None]
+            d2 = wx * wx + wy * wy
+            rows, circ = np.nonzero(d2 < self._reach2)
+            c0 = d2[rows, circ] - self._radii2[circ]
+            c0[circ == rows] = np.inf  # oneself: never seen
+            b = dx[rows] * wx[rows, circ][:, None] + dy[rows] * wy[rows, circ][:, None]
+            disc = b * b - c0[:, None]
+            hit = (disc >= 0.0) & (b >= 0.0)
+            t = np.full_like(b, np.inf)
+            np.subtract(b, np.sqrt(np.maximum(disc, 0.0)), out=t, where=hit)
+            np.minimum(best, np.minimum.reduceat(t, self._starts(rows), axis=0), out=best)
+            # A robot whose centre is inside a circle (c0 <= 0; deep overlap, which
+            # contacts prevent) is blind: every ray starts inside a surface.
+            best[rows[c0 <= 0.0]] = 0.0
 
-        # Circles: other robots and objects. |c + t d - q|^2 = R^2 with w = q - c:
-        # t^2 - 2 (d.w) t + |w|^2 - R^2 = 0.
-        cx = np.concatenate((robot_xy[:, 0], object_xy[:, 0]))
-        cy = np.concatenate((robot_xy[:, 1], object_xy[:, 1]))
-        cr = np.concatenate((np.full(n, self.radius), object_r))
-        wx = cx[None, :] - robot_xy[:, 0, None]  # (N, C)
-        wy = cy[None, :] - robot_xy[:, 1, None]
-        c0 = wx * wx + wy * wy - cr * cr
-        c0[np.arange(n), np.arange(n)] = np.inf  # never oneself
-        b = dx[:, :, None] * wx[:, None, :] + dy[:, :, None] * wy[:, None, :]  # (N, K, C)
-        disc = b * b - c0[:, None, :]
-        sq = np.sqrt(np.maximum(disc, 0.0))
-        # The near root; a circle overlapping the ray's origin (far root >= 0 > near
-        # root) reads 0. Circles wholly behind the origin are missed.
-        t = np.where((disc >= 0.0) & (b + sq >= 0.0), np.maximum(b - sq, 0.0), np.inf)
-        best = np.minimum(best, t.min(axis=2))
-
-        out: np.ndarray = np.clip(best - self.radius, 0.0, self.sensing_range)
-        return out
+        best -= self.radius
+        np.maximum(best, 0.0, out=best)
+        np.minimum(best, self.sensing_range, out=best)
+        return best
 
 
 def range_and_bearing(
-    robot_xy: np.ndarray, robot_theta: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Centre-to-centre distance (m) and bearing (rad, in the observer's frame,
-    wrapped to (-pi, pi]) of every robot ``j`` seen from every robot ``i``.
+    robot_xy: np.ndarray,
+    robot_theta: np.ndarray,
+    max_range: float,
+    order: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Every (observer, other robot) pair within ``max_range``, centre to centre.
 
-    Returns two (N, N) float64 arrays indexed ``[i, j]``; the diagonal is
-    meaningless (distance 0).
+    ``robot_xy`` (N, 2) m and ``robot_theta`` (N,) rad are the poses; ``order``
+    (N,) int is the order in which to list each observer's neighbours (a
+    permutation of robot indices). Returns four (P,) arrays: ``observer``
+    (ascending), ``other`` (robot index; within one observer in ``order``),
+    ``distance`` (m) and ``bearing`` (rad, the other's centre in the
+    observer's frame, wrapped to (-pi, pi]). Nobody is its own neighbour.
     """
-    dx = robot_xy[None, :, 0] - robot_xy[:, 0, None]
-    dy = robot_xy[None, :, 1] - robot_xy[:, 1, None]
+    ox = robot_xy[order, 0]
+    oy = robot_xy[order, 1]
+    dx = ox[None, :] - robot_xy[:, 0, None]  # [i, k]: to robot order[k] from robot i
+    dy = oy[None, :] - robot_xy[:, 1, None]
     dist = np.hypot(dx, dy)
-    bearing = wrap_angle(np.arctan2(dy, dx) - robot_theta[:, None])
-    return dist, bearing
+    near = dist <= max_range
+    near[order, np.arange(order.size)] = False
+    observer, k = np.nonzero(near)
+    bearing = np.arctan2(dy[observer, k], dx[observer, k]) - robot_theta[observer]
+    # The difference is within (-2 pi, 2 pi); the plain modulo wraps it (it may
+    # round an in-range value by an ulp, which a bearing can afford).
+    bearing = np.pi - np.mod(np.pi - bearing, _TAU)
+    return observer, order[k], dist[observer, k], bearing

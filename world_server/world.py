@@ -28,6 +28,7 @@ the same scenario and commands give bit-identical poses in any process.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import partial
 
 import numpy as np
 import pymunk
@@ -61,6 +62,11 @@ COLLISION_SLOP = 5e-4
 #: for the few simultaneous contacts of a formation at 10 substeps per tick.
 SOLVER_ITERATIONS = 10
 
+# Build the named tuples from a ready tuple, as their _make does, without the
+# per-call attribute lookup (hundreds a tick).
+_new_neighbour = partial(tuple.__new__, Neighbour)
+_new_message = partial(tuple.__new__, Message)
+
 # Collision types (pymunk shape.collision_type).
 _ROBOT, _OBJECT, _OBSTACLE, _WALL = 1, 2, 3, 4
 
@@ -73,6 +79,62 @@ _STATE_FIELDS = (
 )
 # The substep write: per body [vx, vy, omega].
 _DRIVE_FIELDS = pmb.BodyFields.VELOCITY | pmb.BodyFields.ANGULAR_VELOCITY
+
+
+class _BodyIO:
+    """Reads and writes every body's state in one call each, with pymunk.batch.
+
+    ``pymunk.batch.get_space_bodies`` builds its C argument block on every
+    call, which costs as much as walking the bodies; the world does it twenty
+    times a tick, so this builds the blocks once and calls the same C walkers.
+    Those live in pymunk's private cffi module; if a pymunk lacks them it falls
+    back to the public functions (same walkers, same results).
+    """
+
+    def __init__(self, space: pymunk.Space, read: pmb.Buffer, write: pmb.Buffer) -> None:
+        self._space = space
+        self._read = read
+        self._write = write
+        try:
+            from pymunk._chipmunk_cffi import ffi, lib
+
+            self._lib = lib
+            self._get_fn = ffi.addressof(lib, "pmSpaceBodyGetIteratorFuncBatched")
+            self._set_fn = ffi.addressof(lib, "pmSpaceBodySetIteratorFuncBatched")
+            self._get_data = ffi.new("pmBatchedData *")
+            self._get_data.fields = _STATE_FIELDS.value
+            self._get_data.floatArray = read._float_arr
+            self._get_data.intArray = read._int_arr
+            self._set_data = ffi.new("pmBatchedData *")
+            self._set_data.fields = _DRIVE_FIELDS.value
+            self._set_data.floatArray = write._float_arr
+            self._set_data.intArray = write._int_arr
+            self._cp_space = space._space
+            self._read_arr = read._float_arr
+            self._write_arr = write._float_arr
+            self.fast = True
+        except (ImportError, AttributeError):
+            self.fast = False
+
+    def get(self) -> None:
+        """Fill the read buffer with [angle, x, y, vx, vy, omega] per body."""
+        if self.fast:
+            self._read_arr.num = 0
+            self._lib.cpSpaceEachBody(self._cp_space, self._get_fn, self._get_data)
+        else:
+            self._read.clear()
+            pmb.get_space_bodies(self._space, _STATE_FIELDS, self._read)
+
+    def set(self) -> None:
+        """Write [vx, vy, omega] per body from the write buffer."""
+        if self.fast:
+            arr = self._write_arr
+            num = arr.num
+            arr.num = 0  # the setter walks the array from its start
+            self._lib.cpSpaceEachBody(self._cp_space, self._set_fn, self._set_data)
+            arr.num = num
+        else:
+            pmb.set_space_bodies(self._space, _DRIVE_FIELDS, self._write)
 
 
 class World:
@@ -109,6 +171,8 @@ class World:
         # Neighbours and radio messages are listed in id-string order (the
         # contract's "id order"); this is that order as robot indices.
         self._by_id = tuple(sorted(range(self._n), key=lambda i: self.robot_ids[i]))
+        self._id_order = np.array(self._by_id, dtype=np.intp)
+        self._ids_arr = np.array(self.robot_ids, dtype=object)  # names by index, vectorised
         self._goal = np.asarray(scenario.goal, dtype=np.float64)
         self._object_r = np.array([o.radius for o in scenario.objects], dtype=np.float64)
 
@@ -119,32 +183,33 @@ class World:
         self._space = space
         static = space.static_body
 
-        # Bodies are added robots, control bodies, objects: the batch API reads
-        # and writes them in that (insertion) order.
-        self._robot_bodies: list[pymunk.Body] = []
+        # Bodies go in as control bodies, robots, objects: pymunk.batch walks
+        # them in that (insertion) order, and the control bodies' rows first
+        # let one copy per substep cover all the dynamic bodies.
         robot_moment = pymunk.moment_for_circle(ROBOT_MASS, 0.0, p.radius)
+        controls: list[pymunk.Body] = []
+        self._robot_bodies: list[pymunk.Body] = []
         for spec in scenario.robots:
+            control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+            control.position = (spec.x, spec.y)
+            control.angle = spec.theta
+            space.add(control)
+            controls.append(control)
+        for spec, control in zip(scenario.robots, controls, strict=True):
             body = pymunk.Body(ROBOT_MASS, robot_moment)
             body.position = (spec.x, spec.y)
             body.angle = spec.theta
             shape = pymunk.Circle(body, p.radius)
             shape.friction = SURFACE_FRICTION
             shape.collision_type = _ROBOT
-            space.add(body, shape)
-            self._robot_bodies.append(body)
-        controls: list[pymunk.Body] = []
-        for body in self._robot_bodies:
-            control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
-            controls.append(control)
-            control.position = body.position
-            control.angle = body.angle
             pivot = pymunk.PivotJoint(control, body, (0.0, 0.0), (0.0, 0.0))
             pivot.max_bias = 0.0  # follow the velocity, never correct position
             pivot.max_force = ROBOT_DRIVE_FORCE
             gear = pymunk.GearJoint(control, body, 0.0, 1.0)
             gear.max_bias = 0.0
             gear.max_force = ROBOT_DRIVE_TORQUE
-            space.add(control, pivot, gear)
+            space.add(body, shape, pivot, gear)
+            self._robot_bodies.append(body)
         self._object_bodies: list[pymunk.Body] = []
         for o in scenario.objects:
             body = pymunk.Body(o.mass, pymunk.moment_for_circle(o.mass, 0.0, o.radius))
@@ -181,13 +246,15 @@ class World:
         space.on_collision(_ROBOT, _WALL, begin=self._on_wall)
 
         seg_start, seg_edge = static_segments(scenario.size, scenario.obstacles)
-        self._ring = RangeRing(p.radius, p.sensing_range, p.sensor_angles, seg_start, seg_edge)
+        self._ring = RangeRing(p.radius, p.sensing_range, p.sensor_angles, seg_start, seg_edge,
+                               self._n, self._object_r)
 
         # The batch API walks the space's bodies in its own order: ours in
         # insertion order, then the static body. Check that once, here, so a
         # pymunk that walks differently fails loudly instead of driving the
         # wrong bodies.
-        ours = self._robot_bodies + controls + self._object_bodies
+        ours = controls + self._robot_bodies + self._object_bodies
+        n, m = self._n, self._m
         self._n_bodies = len(ours)
         ids_buf = pmb.Buffer()
         pmb.get_space_bodies(space, pmb.BodyFields.BODY_ID, ids_buf)
@@ -195,16 +262,28 @@ class World:
         if walked[: self._n_bodies] != [b.id for b in ours]:
             raise RuntimeError("pymunk.batch walks bodies in an unexpected order")
         self._n_records = len(walked)
-        self._objects = slice(2 * self._n, 2 * self._n + self._m)  # their rows in the state
-        # Preallocated batch buffers. _drive is handed to pymunk once and then
-        # only written in place (pymunk keeps a pointer to its memory). It has a
-        # record for every body pymunk walks; the static body's stays zero.
+        self._robots = slice(n, 2 * n)  # rows of the state
+        self._objects = slice(2 * n, 2 * n + m)
+        self._circles = slice(n, 2 * n + m)  # robots then objects, as RangeRing.read wants
+        # Batch buffers over numpy memory we own, so reading the state costs no
+        # copy. pymunk keeps pointers to them: they are only written in place.
+        # The read buffer has one spare record so that filling it to the last
+        # record never makes pymunk grow (reallocate) it; __init__ checks that.
+        self._read = np.zeros((self._n_records + 1) * 6, dtype=np.float64)
         self._read_buf = pmb.Buffer()
+        self._read_buf.set_float_buf(self._read)
+        self._rows = self._read[: self._n_records * 6].reshape(self._n_records, 6)
+        # The substep write: [vx, vy, omega] for every body pymunk walks (the
+        # static body's record stays zero).
         self._drive = np.zeros((self._n_records, 3), dtype=np.float64)
         self._drive_buf = pmb.Buffer()
         self._drive_buf.set_float_buf(self._drive.reshape(-1))
-        self._applied = np.zeros((self._n, 2), dtype=np.float64)
+        self._io = _BodyIO(space, self._read_buf, self._drive_buf)
+        self._applied = np.zeros((n, 2), dtype=np.float64)
         self._state_cache: np.ndarray | None = None
+        rows = self._read_state()
+        if not np.array_equal(rows[n : 2 * n, 1], [r.x for r in scenario.robots]):
+            raise RuntimeError("pymunk.batch did not fill the read buffer in place")
 
     # --- collision callbacks -------------------------------------------------
 
@@ -223,12 +302,11 @@ class World:
         return self._steps * self._dt
 
     def _read_state(self) -> np.ndarray:
-        """Per body [angle, x, y, vx, vy, omega]: robots, control bodies, objects
-        (insertion order), then pymunk's static body."""
-        buf = self._read_buf
-        buf.clear()
-        pmb.get_space_bodies(self._space, _STATE_FIELDS, buf)
-        return np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(self._n_records, 6)
+        """The live (B, 6) rows [angle, x, y, vx, vy, omega] per body: control
+        bodies, robots, objects, then pymunk's static body. Overwritten by the
+        next read."""
+        self._io.get()
+        return self._rows
 
     def _state(self) -> np.ndarray:
         """The state after the last step, read from pymunk once and cached."""
@@ -236,21 +314,19 @@ class World:
             self._state_cache = self._read_state().copy()
         return self._state_cache
 
+    def _poses(self, rows: np.ndarray) -> np.ndarray:
+        out = np.empty((rows.shape[0], 3))
+        out[:, :2] = rows[:, 1:3]
+        out[:, 2] = wrap_angle(rows[:, 0])
+        return out
+
     def robot_poses(self) -> np.ndarray:
         """(N, 3) float64: x, y (m, map frame), theta (rad, in (-pi, pi]) per robot."""
-        s = self._state()[: self._n]
-        out = np.empty((self._n, 3))
-        out[:, :2] = s[:, 1:3]
-        out[:, 2] = wrap_angle(s[:, 0])
-        return out
+        return self._poses(self._state()[self._robots])
 
     def object_poses(self) -> np.ndarray:
         """(M, 3) float64: x, y (m, map frame), theta (rad, in (-pi, pi]) per object."""
-        s = self._state()[self._objects]
-        out = np.empty((self._m, 3))
-        out[:, :2] = s[:, 1:3]
-        out[:, 2] = wrap_angle(s[:, 0])
-        return out
+        return self._poses(self._state()[self._objects])
 
     def object_distances_to_goal(self) -> np.ndarray:
         """(M,) float64: distance from each object's centre to the goal point, m."""
@@ -290,20 +366,26 @@ class World:
         self._applied = np.stack((v, w), axis=1)
 
         n = self._n
+        rows = self._rows
+        heading = rows[n : 2 * n, 0]
+        dynamic = rows[n : self._n_bodies, 3:6]
         drive = self._drive
-        ctrl = drive[n : 2 * n]
-        nb = self._n_bodies
+        drive_dynamic = drive[n : self._n_bodies]
+        ctrl_vx = drive[:n, 0]
+        ctrl_vy = drive[:n, 1]
+        drive[:n, 2] = w
+        space, io = self._space, self._io
         for _ in range(self._substeps):
-            s = self._read_state()
+            io.get()  # refreshes rows, so heading and dynamic
             # Dynamic bodies get their own velocities back unchanged; each control
-            # body gets the robot's commanded velocity along its current heading.
-            drive[:nb] = s[:nb, 3:6]
-            heading = s[:n, 0]
-            ctrl[:, 0] = v * np.cos(heading)
-            ctrl[:, 1] = v * np.sin(heading)
-            ctrl[:, 2] = w
-            pmb.set_space_bodies(self._space, _DRIVE_FIELDS, self._drive_buf)
-            self._space.step(self._h)
+            # body gets its robot's commanded speed along the robot's heading now.
+            drive_dynamic[:] = dynamic
+            np.cos(heading, out=ctrl_vx)
+            np.sin(heading, out=ctrl_vy)
+            ctrl_vx *= v
+            ctrl_vy *= v
+            io.set()
+            space.step(self._h)
         self._steps += 1
         self._state_cache = None
 
@@ -321,35 +403,35 @@ class World:
             raise ValueError(f"need {self._n} inboxes, got {len(inboxes)}")
         s = self._state()
         n = self._n
-        xy = s[:n, 1:3]
-        theta = wrap_angle(s[:n, 0])
-        ranges = self._ring.read(xy, theta, s[self._objects, 1:3], self._object_r)
+        r = s[self._robots]
+        xy = r[:, 1:3]
+        theta = wrap_angle(r[:, 0])
+        ranges = self._ring.read(s[self._circles, 1:3], theta)
         noise = self.scenario.faults.sensor_noise
         if noise > 0.0:
             ranges += self.rng.normal(0.0, noise, size=ranges.shape)
             np.clip(ranges, 0.0, self._params.sensing_range, out=ranges)
-        dist, bearing = range_and_bearing(xy, theta)
-        within = (dist <= self._params.neighbour_range).tolist()
-        dist_l = dist.tolist()
-        bear_l = bearing.tolist()
-        odo_v = (s[:n, 3] * np.cos(theta) + s[:n, 4] * np.sin(theta)).tolist()
-        odo_w = s[:n, 5].tolist()
+        obs, other, dist, bearing = range_and_bearing(
+            xy, theta, self._params.neighbour_range, self._id_order
+        )
+        names = self._ids_arr[other].tolist()
+        seen = list(map(_new_neighbour, zip(names, dist.tolist(), bearing.tolist(), strict=True)))
+        ends = np.cumsum(np.bincount(obs, minlength=n)).tolist()
+        odo_v = (r[:, 3] * np.cos(theta) + r[:, 4] * np.sin(theta)).tolist()
+        odo_w = r[:, 5].tolist()
         theta_l = theta.tolist()
         ranges_l = ranges.tolist()
-        ids = self.robot_ids
-        by_id = self._by_id
         t = self.time
         packets = []
+        begin = 0
         for i in range(n):
-            wi, di, bi = within[i], dist_l[i], bear_l[i]
-            nbrs = tuple(Neighbour(ids[j], di[j], bi[j]) for j in by_id if wi[j] and j != i)
             pose = Pose(float(xy[i, 0]), float(xy[i, 1]), theta_l[i]) if self._leader[i] else None
             packets.append(
                 SensePacket(
                     tick=tick,
                     time=t,
                     ranges=tuple(ranges_l[i]),
-                    neighbours=nbrs,
+                    neighbours=tuple(seen[begin : ends[i]]),
                     heading=theta_l[i],
                     v=odo_v[i],
                     omega=odo_w[i],
@@ -357,6 +439,7 @@ class World:
                     pose=pose,
                 )
             )
+            begin = ends[i]
         return packets
 
     # --- media ---------------------------------------------------------------------
@@ -376,8 +459,8 @@ class World:
         if len(outboxes) != n:
             raise ValueError(f"need {n} outboxes, got {len(outboxes)}")
         ids = self.robot_ids
-        sent = [tuple(Message(ids[j], pl) for pl in outboxes[j]) for j in range(n)]
-        xy = self._state()[:n, 1:3]
+        sent = [tuple(_new_message((ids[j], pl)) for pl in outboxes[j]) for j in range(n)]
+        xy = self._state()[self._robots, 1:3]
         dx = xy[None, :, 0] - xy[:, 0, None]
         dy = xy[None, :, 1] - xy[:, 1, None]
         within = (np.hypot(dx, dy) <= self._params.comm_range).tolist()

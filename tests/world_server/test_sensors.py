@@ -195,8 +195,8 @@ def test_the_paper_ring_around_a_guider():
 def test_range_ring_directly_matches_world():
     start, edge = static_segments((7.0, 2.0), [BOX])
     assert start.shape == edge.shape == (8, 2)
-    ring = RangeRing(R, 0.5, AXES, start, edge)
-    out = ring.read(np.array([[0.6, 1.0]]), np.array([0.0]), np.zeros((0, 2)), np.zeros(0))
+    ring = RangeRing(R, 0.5, AXES, start, edge, 1, ())
+    out = ring.read(np.array([[0.6, 1.0]]), np.array([0.0]))
     assert out.shape == (1, len(AXES))
     assert out[0, 0] == pytest.approx(0.1, abs=EXACT)
 
@@ -286,9 +286,82 @@ def test_wrap_angle_range():
     assert w[4] == pytest.approx(-3.5 + 2 * math.pi)
 
 
-def test_range_and_bearing_matrix():
-    xy = np.array([[0.0, 0.0], [0.0, 1.0]])
-    dist, bearing = range_and_bearing(xy, np.array([0.0, math.pi]))
-    assert dist[0, 1] == dist[1, 0] == 1.0
-    assert bearing[0, 1] == pytest.approx(math.pi / 2)
-    assert bearing[1, 0] == pytest.approx(math.pi / 2)  # -pi/2 - pi wraps to pi/2
+def test_range_and_bearing_pairs():
+    # 0 at (0, 0) heading 0, 1 at (0, 1) heading pi, 2 at (3, 0) far off. From 0, robot
+    # 1 is at bearing pi/2; from 1 (facing -x), robot 0 is at map direction -pi/2,
+    # bearing -pi/2 - pi = -3pi/2, wrapped to pi/2.
+    xy = np.array([[0.0, 0.0], [0.0, 1.0], [3.0, 0.0]])
+    obs, other, dist, bearing = range_and_bearing(
+        xy, np.array([0.0, math.pi, 0.0]), 1.0, np.array([2, 1, 0]))
+    assert obs.tolist() == [0, 1] and other.tolist() == [1, 0]
+    assert dist.tolist() == [1.0, 1.0]
+    assert bearing == pytest.approx([math.pi / 2, math.pi / 2], abs=EXACT)
+
+
+# --- the vectorised ring against a plain per-ray reference ------------------------
+
+
+def _reference_ring(xy, theta, radius, s_max, angles, segments, circles):
+    """One ray at a time, straight from the definitions: the least t >= 0 with
+    c + t d on a segment or a circle (not the robot's own), minus r, in [0, s_max];
+    a robot whose centre is inside another circle reads 0 everywhere."""
+    out = np.empty((len(xy), len(angles)))
+    for i, ((cx, cy), th) in enumerate(zip(xy, theta, strict=True)):
+        for k, a in enumerate(angles):
+            dx, dy = math.cos(th + a), math.sin(th + a)
+            best = math.inf
+            for (p0x, p0y), (p1x, p1y) in segments:
+                ex, ey = p1x - p0x, p1y - p0y
+                den = dx * ey - dy * ex
+                if den == 0.0:
+                    continue
+                px, py = p0x - cx, p0y - cy
+                t = (px * ey - py * ex) / den
+                u = (px * dy - py * dx) / den
+                if t >= 0.0 and -1e-12 <= u <= 1.0 + 1e-12:
+                    best = min(best, t)
+            for j, (qx, qy, rad) in enumerate(circles):
+                if j == i:
+                    continue
+                wx, wy = qx - cx, qy - cy
+                b = dx * wx + dy * wy
+                c0 = wx * wx + wy * wy - rad * rad
+                disc = b * b - c0
+                if c0 <= 0.0:
+                    best = 0.0
+                elif disc >= 0.0 and b - math.sqrt(disc) >= 0.0:
+                    best = min(best, b - math.sqrt(disc))
+            out[i, k] = min(max(best - radius, 0.0), s_max)
+    return out
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_ring_matches_per_ray_reference_on_random_scenes(seed):
+    # Robots and objects scattered over a 2 x 1.5 arena with a box and a turned
+    # triangle; s_max large enough that most rays see something.
+    rng = np.random.default_rng(seed)
+    obstacles = [box(1.0, 0.75, 0.3, 0.2), ((1.5, 0.2), (1.8, 0.4), (1.45, 0.5))]
+    n, m = 12, 3
+    xy = rng.uniform((0.05, 0.05), (1.95, 1.45), size=(n, 2))
+    theta = rng.uniform(-math.pi, math.pi, size=n)
+    oxy = rng.uniform((0.05, 0.05), (1.95, 1.45), size=(m, 2))
+    orad = rng.uniform(0.05, 0.15, size=m)
+    angles = tuple(rng.uniform(-math.pi, math.pi, size=9))
+    start, edge = static_segments((2.0, 1.5), obstacles)
+    ring = RangeRing(R, 0.3, angles, start, edge, n, orad)
+    got = ring.read(np.vstack((xy, oxy)), theta)
+    segments = [(tuple(a), tuple(a + e)) for a, e in zip(start, edge, strict=True)]
+    circles = [(x, y, R) for x, y in xy] + [(x, y, r) for (x, y), r in zip(oxy, orad, strict=True)]
+    want = _reference_ring(xy, theta, R, 0.3, angles, segments, circles)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    # the scenes are neither empty nor mostly blind robots (the scatter ignores physics)
+    assert (got < 0.3).sum() > got.size // 4
+    assert (got > 0.0).sum() > got.size // 2
+
+
+def test_a_robot_inside_a_circle_is_blind():
+    # Physically impossible (contacts keep bodies apart) but defined: a robot whose
+    # centre lies inside an object reads 0 on every ray.
+    obj = ObjectSpec("O1", 0.3, 1.05, 1.0, 0.3)
+    (row,) = readings([robot("L", 1.0, 1.0)], objects=[obj])
+    assert row.tolist() == [0.0] * len(AXES)

@@ -262,3 +262,12 @@ def test_radio_loss_is_seeded():
 def test_total_radio_loss_drops_everything():
     w = _radio_world(loss=1.0)
     assert w.deliver([[{"a": 1}]] * 4) == [(), (), (), ()]
+
+
+def test_public_batch_fallback_gives_the_same_trajectory():
+    # _BodyIO prebuilds pymunk.batch's argument blocks; its fallback calls the
+    # public functions. Both drive the same C walkers, so the runs match bit for bit.
+    fast, slow = World(paper_scenario()), World(paper_scenario())
+    assert fast._io.fast
+    slow._io.fast = False
+    assert _rollout(fast, 60) == _rollout(slow, 60)
