@@ -1,33 +1,49 @@
-"""What each robot's controller is told at start: its AgentConfig.
+"""Each robot's :class:`~robot_agent.interfaces.AgentConfig`, built from a scenario.
 
-The leader alone gets the static map (the paper's path-planning leader);
-everyone gets the prepared formation's roster (roles are predefined,
-section II-A) and the objects' sizes (known in advance, section II-A).
-No pose of anybody is in a config.
+The world side decides what a controller may know (section II-A): the robot
+parameters, the roster (ids, roles, rows and ranks: who is on the team, not
+where), the objects' sizes, the control period, and -- for the leader only --
+the static map. Nobody gets positions; the leader gets its own pose at run
+time through ``SensePacket.pose``.
 """
 
 from __future__ import annotations
+
+from collections.abc import Mapping
 
 from robot_agent.interfaces import AgentConfig, StaticMap, TeamMember
 from world_server.scenario import Scenario
 
 
-def agent_configs(scenario: Scenario, run: str | None = None) -> dict[str, AgentConfig]:
+def static_map(scenario: Scenario) -> StaticMap:
+    """The leader's prior: arena, obstacles and goal."""
+    return StaticMap(
+        size=(float(scenario.size[0]), float(scenario.size[1])),
+        obstacles=tuple(tuple((float(x), float(y)) for x, y in poly)
+                        for poly in scenario.obstacles),
+        goal=(float(scenario.goal[0]), float(scenario.goal[1])),
+        goal_radius=float(scenario.goal_radius),
+    )
+
+
+def agent_configs(scenario: Scenario, run: str | None = None,
+                  gains: Mapping[str, float] | None = None) -> dict[str, AgentConfig]:
+    """One config per robot id, in scenario order."""
     team = tuple(sorted((TeamMember(r.id, r.role, r.row, r.rank) for r in scenario.robots),
                         key=lambda m: m.id))
-    smap = StaticMap(size=scenario.size, obstacles=scenario.obstacles, goal=scenario.goal,
-                     goal_radius=scenario.goal_radius)
-    radii = tuple(o.radius for o in scenario.objects)
-    return {
-        r.id: AgentConfig(
+    radii = tuple(float(o.radius) for o in scenario.objects)
+    smap = static_map(scenario)
+    out: dict[str, AgentConfig] = {}
+    for r in scenario.robots:
+        out[r.id] = AgentConfig(
             run=run or scenario.name,
             robot_id=r.id,
             role=r.role,
-            dt=scenario.dt,
+            dt=float(scenario.dt),
             robot=scenario.robot,
             team=team,
             object_radii=radii,
             static_map=smap if r.role == "leader" else None,
+            gains=dict(gains) if gains else None,
         )
-        for r in scenario.robots
-    }
+    return out

@@ -1,0 +1,240 @@
+"""The guider robot's FSM (Fig. 4, Table I, Algorithms 1 and 2).
+
+States: ``stop``, ``following-in-contact``, ``lining-up``.
+
+* E1G (stop -> following-in-contact) and E2G (following-in-contact ->
+  lining-up) are the leader's orders (Table I: commander Leader). They reach
+  the guider hop by hop over the neighbour radio (``radio.relay_orders``);
+  each carries the row (slot) to join, the side to keep the boundary on, the
+  leader's target heading gamma and the VEDF rotation phi of eq. (8), both
+  map-frame, so the guider needs only its compass and its range-and-bearing
+  reading of ``L``.
+* E3G (lining-up -> stop) is the guider's own: |p_self - p_k^L| < s_eps, with
+  p_k^L of eq. (8) built from the range-and-bearing reading of the leader:
+  p_k^L - p_self = d (cos(h + b), sin(h + b)) + (2r + eps)(cos(gamma -+ pi/2),
+  sin(gamma -+ pi/2)) (row 1 on the leader's right: minus), h the compass
+  heading, (d, b) the reading.
+
+Following in contact (Alg. 1), per the order's ``style`` sigma (+1: the
+boundary on the left, turning counter-clockwise when contact is lost, the
+1st-row rule; -1: mirrored, the 2nd-row rule). With s the side reading
+(minimum over the rays within 45..135 deg on the boundary side):
+
+* nothing seen (all rays at s_max, or the boundary side empty): arc towards
+  the boundary side (Alg. 1, first case), radius ``fic_lost_radius`` so the
+  guider wraps round a robot's back or an obstacle's corner;
+* s < s_desired: turn away; s_desired < s <= s_max: turn towards (Alg. 1,
+  second and third cases), here as a proportional law sigma K (s - s_desired)
+  instead of bang-bang, which would zig-zag at 20 Hz;
+* something dead ahead (front rays within 30 deg below ``fic_front_block``):
+  turn in place away from the boundary. Not in Alg. 1, which assumes the
+  guider never meets a robot head on; a tail starting behind its own row does.
+
+The boundary is whatever the rays see: the row's robots, other guiders,
+obstacles or walls (Alg. 1: "along the robot formation or surrounding
+obstacles"). s_desired is chosen so that the follower cannot enter the
+corridor between the rows (2 (r + s_desired) > corridor width).
+
+Lining-up (Alg. 2): the field of eq. (3) around p_k^L, rotated by phi;
+the guider steers along +f (``vedf.approach_heading``), which brings it into
+p_k^L heading phi, with the bang-bang tracker of eqs. (4)-(7) on a virtual
+target at its own position moving along the field line at a speed ramped
+down near the point. Within ``line_direct`` of the point it aims straight at
+it (the field is singular at its origin). If the leader is out of
+range-and-bearing reach it keeps following in contact.
+
+No world position is used: the controller reads ``ranges``, ``neighbours``,
+``heading``, ``v``/``omega`` and ``inbox`` only.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+from robot_agent.controllers import bangbang, radio, vedf
+from robot_agent.controllers._common import cached_gains, clamp, min_over, neighbour, sector
+from robot_agent.interfaces import AgentConfig, Command, Payload, SensePacket
+from robot_agent.params import Gains
+
+STOP_S = "stop"
+FIC = "following-in-contact"
+LINE = "lining-up"
+
+
+@dataclass(frozen=True, slots=True)
+class GuiderState:
+    mode: str
+    """``stop``, ``following-in-contact`` or ``lining-up``."""
+    row: int
+    """The row the guider belongs to (1 right of the leader, 2 left)."""
+    style: int
+    """Boundary side while following in contact: +1 left (1st-row rule), -1 right."""
+    target_row: int
+    """The row whose reference point it lines up at (from the last order)."""
+    gamma: float
+    """Leader's target heading from the last order, map frame, rad."""
+    phi: float
+    """VEDF rotation from the last order, map frame, rad."""
+    order_n: int
+    """Number of the last order executed (-1: none)."""
+    relayed: tuple[tuple[int, int], ...]
+    """Orders relayed recently: (order number, tick)."""
+    gossip: radio.Table
+    ticks: int
+    """Ticks spent in the current mode."""
+    lost: int = -1
+    """Ticks since the follower last saw anything (-1: not since the order)."""
+
+
+@dataclass(frozen=True, slots=True)
+class _Sectors:
+    side_l: tuple[int, ...]
+    side_r: tuple[int, ...]
+    diag_l: tuple[int, ...]
+    diag_r: tuple[int, ...]
+    front: tuple[int, ...]
+
+
+_SECTORS: dict[tuple[float, ...], _Sectors] = {}
+
+
+def _sectors(angles: Sequence[float]) -> _Sectors:
+    key = tuple(angles)
+    s = _SECTORS.get(key)
+    if s is None:
+        d = math.radians
+        s = _Sectors(
+            side_l=sector(angles, d(45), d(135)),
+            side_r=sector(angles, d(-135), d(-45)),
+            diag_l=sector(angles, d(20), d(60)),
+            diag_r=sector(angles, d(-60), d(-20)),
+            front=sector(angles, d(-30), d(30)),
+        )
+        _SECTORS[key] = s
+    return s
+
+
+def follow_in_contact(ranges: Sequence[float], angles: Sequence[float], sigma: int,
+                      g: Gains, lost: int = 0, dt: float = 0.05) -> Command:
+    """Algorithm 1 (with the refinements of the module docstring) as a wheel command.
+
+    ``lost``: ticks since anything was seen (-1: nothing yet since the order).
+    With no contact yet, or after an arc of 1.5 pi without finding any, the
+    guider goes straight (Alg. 1's last case) until it meets a boundary."""
+    sec = _sectors(angles)
+    s_max = g.s_max
+    front = min_over(ranges, sec.front, s_max)
+    if sigma > 0:
+        side = min_over(ranges, sec.side_l, s_max)
+        diag = min_over(ranges, sec.diag_l, s_max)
+    else:
+        side = min_over(ranges, sec.side_r, s_max)
+        diag = min_over(ranges, sec.diag_r, s_max)
+    if front < g.fic_front_block:
+        return Command(0.0, -sigma * g.fic_turn_rate)
+    near = min(side, diag * 0.8) if diag < s_max else side
+    if near >= s_max * 0.999:
+        v = g.fic_lost_speed
+        w = v / g.fic_lost_radius
+        if lost < 0 or lost * dt * w > 1.5 * math.pi:
+            return Command(g.fic_speed, 0.0)
+        return Command(v, sigma * w)
+    w = sigma * clamp(g.fic_gain * (near - g.s_desired), -g.fic_turn_rate, g.fic_turn_rate)
+    v = g.fic_speed * (1.0 - 0.5 * abs(w) / g.w_max)
+    return Command(v, w)
+
+
+def slot_relative(d: float, b: float, heading: float, gamma: float, row: int,
+                  offset: float) -> tuple[float, float]:
+    """p_k^L - p_self in a map-oriented frame centred on the guider (eq. (8)).
+
+    (d, b): range and bearing of the leader; heading: compass; gamma: the
+    leader's target heading; row 1 is on the leader's right."""
+    side = -0.5 * math.pi if row == 1 else 0.5 * math.pi
+    return (d * math.cos(heading + b) + offset * math.cos(gamma + side),
+            d * math.sin(heading + b) + offset * math.sin(gamma + side))
+
+
+def line_up(sx: float, sy: float, heading: float, v: float, omega: float, phi: float,
+            g: Gains, dt: float) -> Command:
+    """Algorithm 2: follow +f of eq. (3) round (sx, sy) (rotation phi) with eqs. (4)-(7)."""
+    dist = math.hypot(sx, sy)
+    if dist < g.line_direct:
+        want = math.atan2(sy, sx)
+    else:
+        lx, ly = vedf.to_local(0.0, 0.0, sx, sy, phi)
+        want = vedf.from_local_angle(vedf.approach_heading(lx, ly, g.alpha), phi)
+    e = math.remainder(want - heading, 2 * math.pi)
+    ce = math.cos(e)
+    v_des = g.line_speed * min(1.0, dist / g.line_slow_dist)
+    v_des = max(v_des, 0.15 * g.line_speed)
+    target = bangbang.Target(0.0, 0.0, want, v_des * max(0.0, ce) ** 2, 0.0)
+    limits = bangbang.Limits(g.v_max, g.w_max, g.a_max, g.al_max)
+    vc, wc = bangbang.track(0.0, 0.0, heading, v, omega, target, limits, dt, g.line_c)
+    vc = max(0.0, min(vc, v_des * max(0.0, ce)))
+    return Command(vc, wc)
+
+
+class GuiderController:
+    """The guider's controller (see the module docstring)."""
+
+    def initial_state(self, config: AgentConfig) -> GuiderState:
+        m = config.member(config.robot_id)
+        return GuiderState(
+            mode=STOP_S, row=m.row, style=1 if m.row == 1 else -1, target_row=m.row,
+            gamma=0.0, phi=0.0, order_n=-1, relayed=(), gossip=(), ticks=0,
+        )
+
+    def state_name(self, state: GuiderState) -> str:
+        return state.mode
+
+    def step(self, state: GuiderState, percept: SensePacket, config: AgentConfig
+             ) -> tuple[GuiderState, Command, Sequence[Payload]]:
+        g = cached_gains(config)
+        me = config.robot_id
+        mine, relay, relayed = radio.relay_orders(me, percept.inbox, state.relayed,
+                                                  percept.tick, g.retry_ticks)
+        s = state
+        for o in mine:
+            n = o["n"]
+            if n <= s.order_n:
+                continue
+            cmd = o.get("cmd")
+            if cmd == "fic":
+                s = replace(s, mode=FIC, style=int(o["style"]), target_row=int(o["row"]),
+                            gamma=float(o["gamma"]), phi=float(o["phi"]), order_n=n, ticks=0,
+                            lost=-1)
+            elif cmd == "line":
+                s = replace(s, mode=LINE, target_row=int(o["row"]), gamma=float(o["gamma"]),
+                            phi=float(o["phi"]), order_n=n, ticks=0)
+        angles = config.robot.sensor_angles
+        cmd_out = Command(0.0, 0.0)
+        if s.mode != STOP_S:
+            seen = min(percept.ranges) < g.s_max if percept.ranges else False
+            s = replace(s, lost=0 if seen else (-1 if s.lost < 0 else s.lost + 1))
+        if s.mode == LINE:
+            lead = neighbour(percept.neighbours, "L")
+            if lead is None:
+                cmd_out = follow_in_contact(percept.ranges, angles, s.style, g, s.lost, config.dt)
+            else:
+                off = 2 * g.r + g.eps
+                sx, sy = slot_relative(lead.distance, lead.bearing, percept.heading, s.gamma,
+                                       s.target_row, off)
+                dist = math.hypot(sx, sy)
+                behind = (sx * math.cos(percept.heading) + sy * math.sin(percept.heading)) < 0
+                if dist < g.s_eps or (dist < 2 * g.s_eps and behind):
+                    # E3G: at the reference point; it is now the head of its row.
+                    s = replace(s, mode=STOP_S, row=s.target_row, ticks=0)
+                else:
+                    cmd_out = line_up(sx, sy, percept.heading, percept.v, percept.omega,
+                                      s.phi, g, config.dt)
+        elif s.mode == FIC:
+            cmd_out = follow_in_contact(percept.ranges, angles, s.style, g, s.lost, config.dt)
+        own: radio.Entry = (me, radio.CODES[s.mode], s.row, s.order_n, 0)
+        table = radio.merge_gossip(s.gossip, percept.inbox, own, g.dead_ticks)
+        s = replace(s, relayed=relayed, gossip=table, ticks=s.ticks + 1)
+        outbox: list[Payload] = [radio.gossip_payload(table, g.dead_ticks)]
+        outbox.extend(relay)
+        return s, cmd_out, outbox

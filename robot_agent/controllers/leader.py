@@ -1,0 +1,469 @@
+"""The leader robot's FSM (Fig. 4, Table I, Algorithm 4) and its orders.
+
+States: ``moving-to-the-goal`` and ``stop``.
+
+What the leader knows: the static map (``AgentConfig.static_map``), its own
+pose (``SensePacket.pose``), the roster (who is in which row at which rank,
+section II-A), its own sensors, and what the radio brings (state gossip). It
+keeps a *model* of the formation: the rows as id lists from head to tail, and
+where each stopped guider stands, estimated from its own pose only: at t = 0
+the prepared formation of the paper's assumptions (heads at p_k^L of eq. (8),
+ranks back at 2r + eps), afterwards the reference point at which it ordered
+a guider to line up. It never reads another robot's world position.
+
+Side readings (E1L/E2L). A side k is *guarded* when
+
+* a robot stands in its slot: a range-and-bearing reading within
+  ``slot_free`` (2r + eps + advance_extra) of p_k^L, or
+* an obstacle (anything a side ray sees that no range-and-bearing reading
+  explains: an obstacle or a wall) is within s_max on a ray within
+  30..130 deg of that side: the obstacle replaces the row (section IV).
+
+E2L (moving -> stop): a side is not guarded. E1L (stop -> moving): both are.
+The leader brakes on a ramp towards the point where a head leaves its slot,
+so it stops one slot further on each cycle.
+
+Algorithm 4, in ``stop``: when every live guider is in ``stop`` (gossip) and
+nobody is travelling, for each side that is not guarded (so its front-side
+s_{+-pi/3} is free, as Alg. 4 asks) it orders a tail to follow in contact;
+when a moving guider is within ``lineup_order`` (2r + s_max) of the
+reference point it orders lining-up, with the VEDF rotation phi chosen here.
+
+Which tail, which way round (the asymmetric formation of section IV). The
+tail of row k goes round the outside of its own row (style +1 for row 1,
+-1 for row 2) when the map says that lane, from its estimated position to the
+slot, keeps r + ``lane_clear`` from obstacles and walls. When an obstacle
+blocks it -- paper-one-obstacle: the box stands in row 1's lane with 0.15 m
+below it, so no row-1 guider can pass -- the tail is *stranded*: it takes the
+other row's route instead (style of the other row: behind the formation,
+along the other row's outside and round the leader's front) and lines up at
+p_k^L coming from ahead. While the obstacle guards side k no guider is needed
+there, so the stranded row waits, the box replaces it and only the other row
+cycles (the asymmetric formation); once the team is past the obstacle the
+side is unguarded again and the leader re-symmetrises the formation by
+ordering row k's tails round the other side to p_k^L one by one, until the
+tail's own lane is clear again. If no route is clear the tail of the other
+row is tried, and as a last resort the own route.
+
+The VEDF rotation phi (eq. (8), third element) is chosen, among arriving
+towards the leader (gamma +- pi/2, from outside the row), from behind
+(gamma) and from ahead (gamma + pi), as the first whose approach lane (the
+segment ``approach_lane`` long ending at p_k^L) is clear on the map and from
+which the moving guider, as the leader sees it, is behind the point in the
+field's frame (so it slides in along its field line without looping round).
+
+Faulty guiders (section V-B): every guider gossips its state; an entry not
+refreshed for ``dead_after`` is a dead guider. The leader drops it from its
+rows and from the travellers and orders the next tail instead; its body,
+still standing, is a wall like any obstacle.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+from robot_agent.controllers import planner, radio, vedf
+from robot_agent.controllers._common import cached_gains, clamp, sector, wrap
+from robot_agent.interfaces import AgentConfig, Command, Payload, SensePacket, StaticMap
+from robot_agent.params import Gains
+
+MOVE = "moving-to-the-goal"
+STOP_S = "stop"
+
+Point = tuple[float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class Traveller:
+    """A guider the leader has ordered to move."""
+
+    id: str
+    row: int
+    """The row whose slot it will fill."""
+    style: int
+    phase: str
+    """``fic`` or ``line`` (the last order given)."""
+    n: int
+    """The number of that order."""
+    phi: float
+    since: int
+    """Tick of the first order."""
+
+
+@dataclass(frozen=True, slots=True)
+class LeaderState:
+    mode: str
+    path: tuple[Point, ...]
+    """Planned waypoints (empty until the first tick, when the pose is known)."""
+    seg: int
+    """Current path segment."""
+    done: bool
+    """Arrived at the path's end: stays in stop."""
+    gamma: float
+    """Target heading, map frame, rad."""
+    rows: tuple[tuple[str, ...], tuple[str, ...]]
+    """Rows 1 and 2 as the leader models them, head first."""
+    est: tuple[tuple[str, float, float], ...]
+    """Estimated map position of each guider in a row (where it stopped)."""
+    travellers: tuple[Traveller, ...]
+    gossip: radio.Table
+    dead: tuple[str, ...]
+    next_n: int
+    phis: tuple[float, float]
+    """Last VEDF rotation per row, map frame."""
+    ticks: int
+
+
+@dataclass(frozen=True, slots=True)
+class _LSec:
+    obst: tuple[tuple[int, ...], tuple[int, ...]]
+    """Rays that may see an obstacle guarding row 1's side (right), row 2's (left)."""
+
+
+_LSECS: dict[tuple[tuple[float, ...], float], _LSec] = {}
+
+
+def _lsec(angles: Sequence[float], g: Gains) -> _LSec:
+    key = (tuple(angles), g.side_sector)
+    s = _LSECS.get(key)
+    if s is None:
+        hi = 0.5 * math.pi + g.side_sector
+        lo = math.radians(30)
+        s = _LSec(obst=(sector(angles, -hi, -lo), sector(angles, lo, hi)))
+        _LSECS[key] = s
+    return s
+
+
+def _row_sign(row: int) -> float:
+    """-1 for row 1 (right of the leader), +1 for row 2 (left)."""
+    return -1.0 if row == 1 else 1.0
+
+
+def slot_map(x: float, y: float, gamma: float, row: int, offset: float) -> Point:
+    """p_k^L of eq. (8) in the map frame."""
+    a = gamma + _row_sign(row) * 0.5 * math.pi
+    return (x + offset * math.cos(a), y + offset * math.sin(a))
+
+
+def side_guards(percept: SensePacket, theta: float, gamma: float, config: AgentConfig,
+                g: Gains) -> tuple[tuple[bool, bool], tuple[bool, bool], tuple[float, float]]:
+    """((guarded 1, guarded 2), (robot in slot 1, 2), (remaining advance 1, 2)).
+
+    The remaining advance is how much further the leader may go before the
+    robot in that slot leaves it (inf when no robot is in it)."""
+    off = 2 * g.r + g.eps
+    r = g.r
+    angles = config.robot.sensor_angles
+    sec = _lsec(angles, g)
+    nb = [(n.distance * math.cos(n.bearing), n.distance * math.sin(n.bearing))
+          for n in percept.neighbours if n.id != "P"]
+    robot = [False, False]
+    rem = [math.inf, math.inf]
+    obst = [False, False]
+    for k in (0, 1):
+        a = gamma - theta + _row_sign(k + 1) * 0.5 * math.pi
+        sx, sy = off * math.cos(a), off * math.sin(a)
+        fx, fy = math.cos(gamma - theta), math.sin(gamma - theta)
+        for px, py in nb:
+            d = math.hypot(px - sx, py - sy)
+            if d < g.slot_free:
+                robot[k] = True
+                # how far the leader can still go before this robot is slot_free behind
+                along = (px - sx) * fx + (py - sy) * fy
+                lat = (px - sx) * -fy + (py - sy) * fx
+                ahead = math.sqrt(max(0.0, g.slot_free ** 2 - lat * lat))
+                rem[k] = min(rem[k], ahead + along)
+        for i in sec.obst[k]:
+            rho = percept.ranges[i]
+            if rho >= g.s_max:
+                continue
+            hx = (r + rho) * math.cos(angles[i])
+            hy = (r + rho) * math.sin(angles[i])
+            if any(math.hypot(hx - px, hy - py) < 1.3 * r for px, py in nb):
+                continue
+            obst[k] = True
+            break
+    guard = (robot[0] or obst[0], robot[1] or obst[1])
+    return guard, (robot[0], robot[1]), (rem[0], rem[1])
+
+
+def _lane_clear(smap: StaticMap, pts: Sequence[Point], need: float, step: float) -> bool:
+    for i in range(len(pts) - 1):
+        if planner.segment_clearance(smap, pts[i], pts[i + 1], step) < need:
+            return False
+    return True
+
+
+def _outside_lane(rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
+                  row: int, width: float, start_from: str | None, gamma: float
+                  ) -> list[Point]:
+    """The lane a follower takes along the outside of ``row``, tail to head.
+
+    Positions offset outwards by ``width`` from the estimated guider positions."""
+    ids = [i for i in reversed(rows[row - 1]) if i in est]
+    if start_from is not None and start_from in ids:
+        ids = ids[ids.index(start_from):]
+    pts: list[Point] = []
+    sgn = _row_sign(row)
+    for j, gid in enumerate(ids):
+        x, y = est[gid]
+        if j + 1 < len(ids):
+            nx, ny = est[ids[j + 1]]
+            h = math.atan2(ny - y, nx - x) if math.hypot(nx - x, ny - y) > 1e-6 else gamma
+        else:
+            h = gamma
+        a = h + sgn * 0.5 * math.pi
+        pts.append((x + width * math.cos(a), y + width * math.sin(a)))
+    return pts
+
+
+class LeaderController:
+    def initial_state(self, config: AgentConfig) -> LeaderState:
+        rows: list[list[tuple[int, str]]] = [[], []]
+        for m in config.team:
+            if m.role == "guider" and m.row in (1, 2):
+                rows[m.row - 1].append((m.rank, m.id))
+        r1 = tuple(i for _, i in sorted(rows[0]))
+        r2 = tuple(i for _, i in sorted(rows[1]))
+        table = tuple(sorted((m.id, 0, m.row, -1, 0) for m in config.team if m.role == "guider"))
+        return LeaderState(
+            mode=STOP_S, path=(), seg=0, done=False, gamma=0.0, rows=(r1, r2), est=(),
+            travellers=(), gossip=table, dead=(), next_n=0, phis=(0.0, 0.0), ticks=0,
+        )
+
+    def state_name(self, state: LeaderState) -> str:
+        return state.mode
+
+    # ------------------------------------------------------------------ planning
+    def _plan(self, s: LeaderState, x: float, y: float, th: float, config: AgentConfig,
+              g: Gains) -> LeaderState:
+        smap = config.static_map
+        off = 2 * g.r + g.eps
+        est: list[tuple[str, float, float]] = []
+        spacing = off
+        for m in config.team:
+            if m.role != "guider":
+                continue
+            hx, hy = slot_map(x, y, th, m.row, off)
+            est.append((m.id, hx - m.rank * spacing * math.cos(th),
+                        hy - m.rank * spacing * math.sin(th)))
+        if smap is None:
+            return replace(s, path=((x, y), (x + math.cos(th), y + math.sin(th))), gamma=th,
+                           est=tuple(sorted(est)))
+        big = max([g.r, *config.object_radii])
+        # the leader stops where the chain of objects behind it is centred on the goal
+        offs = []
+        acc = g.r
+        for i, ro in enumerate(config.object_radii):
+            acc += (g.eps / 2 if i == 0 else g.eps / 2) + ro
+            offs.append(acc)
+            acc += ro
+        final_offset = sum(offs) / len(offs) if offs else 0.0
+        path = planner.plan(smap, (x, y), big + g.plan_clear, g.plan_wall, big + g.plan_clear,
+                            final_offset)
+        gamma = math.atan2(path[1][1] - path[0][1], path[1][0] - path[0][0]) \
+            if len(path) > 1 else th
+        return replace(s, path=path, seg=0, gamma=gamma, est=tuple(sorted(est)))
+
+    # ------------------------------------------------------------------ step
+    def step(self, state: LeaderState, percept: SensePacket, config: AgentConfig
+             ) -> tuple[LeaderState, Command, Sequence[Payload]]:
+        g = cached_gains(config)
+        pose = percept.pose
+        if pose is None:  # no localisation: stand still, say so
+            return state, Command(0.0, 0.0), [self._beacon(state)]
+        x, y, th = pose.x, pose.y, pose.theta
+        s = state
+        if not s.path:
+            s = self._plan(s, x, y, th, config, g)
+        tick = percept.tick
+        table = radio.merge_gossip(s.gossip, percept.inbox, None, g.dead_ticks)
+        # --- faulty guiders (section V-B)
+        dead = list(s.dead)
+        for ent in table:
+            if ent[4] > g.dead_ticks and ent[0] not in dead:
+                dead.append(ent[0])
+        dead_t = tuple(sorted(dead))
+        rows = (tuple(i for i in s.rows[0] if i not in dead_t),
+                tuple(i for i in s.rows[1] if i not in dead_t))
+        est = {i: (px, py) for i, px, py in s.est}
+        travellers = [t for t in s.travellers if t.id not in dead_t]
+        off = 2 * g.r + g.eps
+        # --- travellers that have lined up become heads
+        still: list[Traveller] = []
+        for t in travellers:
+            e = radio.entry(table, t.id)
+            if (t.phase == "line" and e is not None and e[3] >= t.n
+                    and e[1] == radio.CODES["stop"]):
+                k = t.row - 1
+                others = tuple(i for i in rows[1 - k] if i != t.id)
+                mine = (t.id,) + tuple(i for i in rows[k] if i != t.id)
+                rows = (mine, others) if k == 0 else (others, mine)
+                est[t.id] = slot_map(x, y, s.gamma, t.row, off)
+            else:
+                still.append(t)
+        travellers = still
+        # --- path following and gamma
+        path = s.path
+        seg, _, _, remaining = planner.project(path, x, y, s.seg)
+        done = s.done or remaining < g.lead_arrive
+        gamma = s.gamma
+        if s.mode == MOVE:
+            seg_h = math.atan2(path[seg + 1][1] - path[seg][1], path[seg + 1][0] - path[seg][0])
+            gamma = seg_h
+        guard, robot_in, rem = side_guards(percept, th, gamma, config, g)
+        mode = s.mode
+        if mode == MOVE and (done or not (guard[0] and guard[1])):
+            mode = STOP_S  # E2L (or arrived)
+        elif mode == STOP_S and not done and guard[0] and guard[1] \
+                and not any(t.phase == "line" for t in travellers):
+            mode = MOVE  # E1L
+        # --- Algorithm 4 (orders), only in stop
+        next_n = s.next_n
+        phis = list(s.phis)
+        smap = config.static_map
+        if mode == STOP_S and not done:
+            alive_guiders = [a for a in table if a[0] not in dead_t]
+            all_stop = all(a[1] == radio.CODES["stop"] for a in alive_guiders)
+            if not travellers and all_stop:
+                busy: set[str] = set()
+                for k in (0, 1):
+                    if guard[k]:
+                        continue
+                    pick = self._pick(rows, est, k + 1, x, y, gamma, smap, g, busy)
+                    if pick is None:
+                        continue
+                    gid, style = pick
+                    busy.add(gid)
+                    travellers.append(Traveller(gid, k + 1, style, "fic", next_n, phis[k], tick))
+                    next_n += 1
+            # lining-up orders for moving guiders near their reference point
+            nbrs = {n.id: n for n in percept.neighbours}
+            upd: list[Traveller] = []
+            for t in travellers:
+                n = nbrs.get(t.id)
+                if t.phase == "fic" and n is not None:
+                    px = x + n.distance * math.cos(th + n.bearing)
+                    py = y + n.distance * math.sin(th + n.bearing)
+                    sx, sy = slot_map(x, y, gamma, t.row, off)
+                    if math.hypot(px - sx, py - sy) < g.lineup_order:
+                        phi = self._choose_phi(smap, sx, sy, px, py, gamma, t.row, g)
+                        phis[t.row - 1] = phi
+                        t = replace(t, phase="line", n=next_n, phi=phi)
+                        next_n += 1
+                upd.append(t)
+            travellers = upd
+        # --- motion
+        if mode == MOVE:
+            cmd = self._drive(path, seg, x, y, th, percept.v, remaining, rem, robot_in, g)
+        else:
+            cmd = Command(0.0, 0.0)
+        # --- outbox: beacon + unacknowledged orders
+        out: list[Payload] = []
+        orders: list[Payload] = []
+        for t in travellers:
+            e = radio.entry(table, t.id)
+            if e is not None and e[3] >= t.n:
+                continue
+            orders.append(radio.order(t.id, t.n, t.phase, t.row, t.style, gamma, t.phi))
+        new = replace(
+            s, mode=mode, seg=seg, done=done, gamma=gamma, rows=rows,
+            est=tuple(sorted((i, p[0], p[1]) for i, p in est.items())),
+            travellers=tuple(travellers), gossip=table, dead=dead_t, next_n=next_n,
+            phis=(phis[0], phis[1]), ticks=s.ticks + 1 if mode == s.mode else 0,
+        )
+        out.append(self._beacon(new))
+        out.extend(orders)
+        return new, cmd, out
+
+    # ------------------------------------------------------------------ helpers
+    def _beacon(self, s: LeaderState) -> Payload:
+        line = [t for t in s.travellers if t.phase == "line"]
+        phi = line[0].phi if line else s.phis[1]
+        return {"kind": "leader", "gamma": float(s.gamma), "phi": float(phi),
+                "phi1": float(s.phis[0]), "phi2": float(s.phis[1]), "mode": s.mode}
+
+    def _drive(self, path: Sequence[Point], seg: int, x: float, y: float, th: float, v: float,
+               remaining: float, rem: tuple[float, float], robot_in: tuple[bool, bool],
+               g: Gains) -> Command:
+        _, _, along, _ = planner.project(path, x, y, seg)
+        lx, ly, _ = planner.point_at(path, along + g.lead_lookahead)
+        want = math.atan2(ly - y, lx - x)
+        err = wrap(want - th)
+        w = clamp(g.lead_turn_gain * err, -g.w_max, g.w_max)
+        stop_in = remaining
+        for k in (0, 1):
+            if robot_in[k]:
+                stop_in = min(stop_in, rem[k])
+        vmax = math.sqrt(2 * g.lead_brake * max(0.0, stop_in)) + g.lead_min_speed
+        vv = min(g.lead_speed, vmax) * max(0.0, math.cos(err))
+        return Command(vv, w)
+
+    def _pick(self, rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
+              row: int, x: float, y: float, gamma: float, smap: StaticMap | None, g: Gains,
+              busy: set[str]) -> tuple[str, int] | None:
+        """Which guider fills row ``row``'s slot, and which way round (its style)."""
+        own_style = 1 if row == 1 else -1
+        other = 2 if row == 1 else 1
+        off = 2 * g.r + g.eps
+        slot = slot_map(x, y, gamma, row, off)
+        front = (x + (2 * g.r + g.s_desired + g.r) * math.cos(gamma),
+                 y + (2 * g.r + g.s_desired + g.r) * math.sin(gamma))
+        width = 2 * g.r + g.s_desired
+        need = g.r + g.lane_clear
+        step = 0.5 * g.r
+
+        def tail(k: int) -> str | None:
+            ids = [i for i in rows[k - 1] if i not in busy]
+            return ids[-1] if ids else None
+
+        def own_route(gid: str, k: int) -> bool:
+            if smap is None:
+                return True
+            lane = _outside_lane(rows, est, k, width, gid, gamma)
+            return _lane_clear(smap, [*lane, slot] if k == row else [*lane, front, slot],
+                               need, step)
+
+        def cross_route(gid: str, via: int) -> bool:
+            if smap is None:
+                return True
+            lane = _outside_lane(rows, est, via, width, None, gamma)
+            return _lane_clear(smap, [*lane, front, slot] if via != row else [*lane, slot],
+                               need, step)
+
+        t = tail(row)
+        if t is not None:
+            if own_route(t, row):
+                return t, own_style
+            if cross_route(t, other):
+                return t, -own_style
+        t2 = tail(other)
+        if t2 is not None and len([i for i in rows[other - 1] if i not in busy]) > 2:
+            if own_route(t2, other):
+                return t2, -own_style
+        if t is not None:
+            return t, own_style
+        return None
+
+    def _choose_phi(self, smap: StaticMap | None, sx: float, sy: float, px: float, py: float,
+                    gamma: float, row: int, g: Gains) -> float:
+        """VEDF rotation for the slot at (sx, sy) for a guider now at (px, py) (map frame)."""
+        inward = gamma - _row_sign(row) * 0.5 * math.pi
+        cands = [wrap(inward), wrap(gamma), wrap(gamma + math.pi)]
+        need = g.r + g.lane_clear
+        best_phi, best_k = cands[0], math.inf
+        for phi in cands:
+            bx = sx - g.approach_lane * math.cos(phi)
+            by = sy - g.approach_lane * math.sin(phi)
+            if smap is not None and planner.segment_clearance(
+                    smap, (bx, by), (sx, sy), 0.5 * g.r) < need:
+                continue
+            lx, ly = vedf.to_local(px, py, sx, sy, phi)
+            if lx < 0:
+                return phi
+            k = vedf.line_constant(lx, ly, g.alpha)
+            if k < best_k:
+                best_phi, best_k = phi, k
+        return best_phi

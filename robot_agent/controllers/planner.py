@@ -1,0 +1,250 @@
+"""The leader's global path planner and map queries (section V-D).
+
+The paper leaves the planner open (visibility graph, A*, Dijkstra). We use a
+visibility graph over the obstacles grown by the corridor's half width: its
+shortest paths run tangent to the grown obstacles, i.e. *next to* them at the
+clearance the objects need, which is what lets an obstacle serve as one wall
+of the corridor (Fig. 1(c)). Shortest paths on a visibility graph are found
+with Dijkstra.
+
+Clearances (from ``robot_agent.params``):
+
+* from obstacles: ``max(r, largest object radius) + plan_clear``: the leader
+  and the objects pass beside an obstacle that replaces a row;
+* from the arena walls: ``plan_wall`` when a path exists with it (room for a
+  row and its followers between the path and the wall), else the obstacle
+  clearance.
+
+Pure functions of the static map: the leader calls :func:`plan` once, on its
+first tick (it needs its own pose), never per tick.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from collections.abc import Sequence
+
+from robot_agent.interfaces import StaticMap
+
+Point = tuple[float, float]
+Poly = tuple[Point, ...]
+
+
+def grow(poly: Sequence[Point], c: float, arc_points: int = 3) -> Poly:
+    """A convex CCW polygon grown by ``c`` (Minkowski sum with a disc, circumscribed).
+
+    Each corner's arc is replaced by ``arc_points`` points at radius
+    c / cos(step / 2), so the result contains the true grown shape.
+    """
+    n = len(poly)
+    out: list[Point] = []
+    for i in range(n):
+        px, py = poly[i - 1]
+        vx, vy = poly[i]
+        qx, qy = poly[(i + 1) % n]
+        # outward normals of the edges (prev->v) and (v->next) of a CCW polygon
+        a0 = math.atan2(-(vx - px), vy - py)
+        a1 = math.atan2(-(qx - vx), qy - vy)
+        d = math.remainder(a1 - a0, 2 * math.pi)
+        if d < 0:
+            d += 2 * math.pi
+        k = max(2, arc_points)
+        step = d / (k - 1)
+        rad = c / math.cos(step / 2) if step < math.pi * 0.9 else c * 2
+        for j in range(k):
+            a = a0 + j * step
+            out.append((vx + rad * math.cos(a), vy + rad * math.sin(a)))
+    return tuple(out)
+
+
+def _seg_hits_poly(p: Point, q: Point, poly: Poly, tol: float = 1e-9) -> bool:
+    """True if segment p-q passes through the interior of convex CCW ``poly`` (Cyrus-Beck)."""
+    t0, t1 = 0.0, 1.0
+    dx, dy = q[0] - p[0], q[1] - p[1]
+    n = len(poly)
+    for i in range(n):
+        ax, ay = poly[i]
+        bx, by = poly[(i + 1) % n]
+        # inward normal of edge a->b (CCW): (-(by-ay), bx-ax) rotated... left normal is inward
+        nx, ny = -(by - ay), bx - ax
+        num = nx * (p[0] - ax) + ny * (p[1] - ay)  # > 0 inside
+        den = nx * dx + ny * dy
+        ln = math.hypot(nx, ny)
+        num -= tol * ln
+        if den == 0.0:
+            if num <= 0.0:
+                return False
+            continue
+        t = -num / den
+        if den > 0:
+            t0 = max(t0, t)
+        else:
+            t1 = min(t1, t)
+        if t0 >= t1:
+            return False
+    return t1 - t0 > 1e-9
+
+
+def point_poly_distance(x: float, y: float, poly: Sequence[Point]) -> float:
+    """Distance from (x, y) to a convex CCW polygon; negative inside (minus depth)."""
+    inside = True
+    best = math.inf
+    n = len(poly)
+    for i in range(n):
+        ax, ay = poly[i]
+        bx, by = poly[(i + 1) % n]
+        ex, ey = bx - ax, by - ay
+        L2 = ex * ex + ey * ey
+        t = 0.0 if L2 == 0 else max(0.0, min(1.0, ((x - ax) * ex + (y - ay) * ey) / L2))
+        d = math.hypot(x - ax - t * ex, y - ay - t * ey)
+        best = min(best, d)
+        if ex * (y - ay) - ey * (x - ax) < 0:
+            inside = False
+    return -best if inside else best
+
+
+def clearance(smap: StaticMap, x: float, y: float, walls: bool = True) -> float:
+    """Distance from (x, y) to the nearest obstacle (and arena wall if ``walls``), m."""
+    w, h = smap.size
+    best = min(x, y, w - x, h - y) if walls else math.inf
+    for poly in smap.obstacles:
+        best = min(best, point_poly_distance(x, y, poly))
+    return best
+
+
+def segment_clearance(smap: StaticMap, p: Point, q: Point, step: float) -> float:
+    """Smallest :func:`clearance` along p-q, sampled every ``step`` m."""
+    L = math.hypot(q[0] - p[0], q[1] - p[1])
+    n = max(1, int(math.ceil(L / step)))
+    best = math.inf
+    for i in range(n + 1):
+        t = i / n
+        best = min(best, clearance(smap, p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])))
+    return best
+
+
+def _inside(pt: Point, lo: Point, hi: Point, polys: Sequence[Poly]) -> bool:
+    if not (lo[0] <= pt[0] <= hi[0] and lo[1] <= pt[1] <= hi[1]):
+        return False
+    return all(point_poly_distance(pt[0], pt[1], g) >= -1e-9 for g in polys)
+
+
+def _visibility(start: Point, goal: Point, polys: Sequence[Poly], lo: Point, hi: Point
+                ) -> list[Point] | None:
+    nodes: list[Point] = [start, goal]
+    for g in polys:
+        for v in g:
+            if _inside(v, lo, hi, polys):
+                nodes.append(v)
+
+    def visible(a: Point, b: Point) -> bool:
+        return not any(_seg_hits_poly(a, b, g) for g in polys)
+
+    dist = [math.inf] * len(nodes)
+    prev = [-1] * len(nodes)
+    dist[0] = 0.0
+    heap = [(0.0, 0)]
+    done = [False] * len(nodes)
+    while heap:
+        d, i = heapq.heappop(heap)
+        if done[i]:
+            continue
+        done[i] = True
+        if i == 1:
+            break
+        for j in range(len(nodes)):
+            if done[j] or j == i:
+                continue
+            nd = d + math.hypot(nodes[j][0] - nodes[i][0], nodes[j][1] - nodes[i][1])
+            if nd < dist[j] and visible(nodes[i], nodes[j]):
+                dist[j] = nd
+                prev[j] = i
+                heapq.heappush(heap, (nd, j))
+    if not done[1]:
+        return None
+    path = [nodes[1]]
+    i = 1
+    while prev[i] >= 0:
+        i = prev[i]
+        path.append(nodes[i])
+    path.reverse()
+    return path
+
+
+def plan(smap: StaticMap, start: Point, obstacle_clear: float, wall_clear: float,
+         min_wall_clear: float, final_offset: float) -> tuple[Point, ...]:
+    """Waypoints from ``start`` to the goal, then ``final_offset`` m beyond it.
+
+    The final extension puts the leader where the chain of objects behind it
+    is centred on the goal. Wall clearance ``wall_clear`` is tried first, then
+    ``min_wall_clear``; obstacle clearance is fixed. If no path exists at all,
+    the straight segment to the goal is returned (the leader still tries).
+    """
+    polys = [grow(p, obstacle_clear) for p in smap.obstacles]
+    w, h = smap.size
+    goal = (float(smap.goal[0]), float(smap.goal[1]))
+    path: list[Point] | None = None
+    for wc in (wall_clear, min_wall_clear):
+        lo = (min(wc, start[0], goal[0]), min(wc, start[1], goal[1]))
+        hi = (max(w - wc, start[0], goal[0]), max(h - wc, start[1], goal[1]))
+        path = _visibility(start, goal, polys, lo, hi)
+        if path is not None:
+            break
+    if path is None:
+        path = [start, goal]
+    # Extend beyond the goal along the last leg, as far as clearance allows.
+    ax, ay = path[-2]
+    bx, by = path[-1]
+    L = math.hypot(bx - ax, by - ay)
+    if L > 1e-9 and final_offset > 0:
+        ux, uy = (bx - ax) / L, (by - ay) / L
+        d = final_offset
+        while d > 0:
+            fx, fy = bx + d * ux, by + d * uy
+            if clearance(smap, fx, fy, walls=True) >= min(obstacle_clear, min_wall_clear) * 0.99:
+                break
+            d -= 0.01
+        if d > 0:
+            path.append((bx + d * ux, by + d * uy))
+    # Drop the start node itself if it is (almost) where we stand.
+    return tuple((float(x), float(y)) for x, y in path)
+
+
+def project(path: Sequence[Point], x: float, y: float, seg_hint: int = 0
+            ) -> tuple[int, float, float, float]:
+    """Closest point of ``path`` to (x, y), searching from segment ``seg_hint`` on.
+
+    Returns (segment index, parameter t in [0, 1], distance along the path from
+    its start to that point, distance remaining to the path's end).
+    """
+    best = (seg_hint, 0.0, math.inf)
+    for i in range(max(0, seg_hint), len(path) - 1):
+        ax, ay = path[i]
+        bx, by = path[i + 1]
+        ex, ey = bx - ax, by - ay
+        L2 = ex * ex + ey * ey
+        t = 0.0 if L2 == 0 else max(0.0, min(1.0, ((x - ax) * ex + (y - ay) * ey) / L2))
+        d = math.hypot(x - ax - t * ex, y - ay - t * ey)
+        if d < best[2] - 1e-12:
+            best = (i, t, d)
+    i, t, _ = best
+    lengths = [math.hypot(path[k + 1][0] - path[k][0], path[k + 1][1] - path[k][1])
+               for k in range(len(path) - 1)]
+    along = sum(lengths[:i]) + t * (lengths[i] if lengths else 0.0)
+    return i, t, along, sum(lengths) - along
+
+
+def point_at(path: Sequence[Point], s: float) -> tuple[float, float, float]:
+    """Point at arc length ``s`` along ``path`` (clamped) and the heading of its segment."""
+    acc = 0.0
+    for k in range(len(path) - 1):
+        ax, ay = path[k]
+        bx, by = path[k + 1]
+        L = math.hypot(bx - ax, by - ay)
+        if acc + L >= s or k == len(path) - 2:
+            t = 0.0 if L == 0 else max(0.0, min(1.0, (s - acc) / L))
+            return ax + t * (bx - ax), ay + t * (by - ay), math.atan2(by - ay, bx - ax)
+        acc += L
+    x, y = path[-1]
+    return x, y, 0.0

@@ -1,0 +1,121 @@
+"""The pusher robot's FSM (Fig. 4, Table I, Algorithm 3).
+
+States: ``stop`` and ``pushing``; both events are the pusher's own.
+
+A side is *flanked* when something stands beside the pusher on it: a range
+ray within 30..150 deg on that side reads below s_max (a guider, an obstacle,
+a wall), or a guider's range-and-bearing reading lies on that side within
+``push_flank`` (centre to centre). The second clause is the "|p_i^G - p^P|"
+term of E1P: right after a tail leaves, the next guider of the row stands
+2r + eps ahead, 0.05 m beyond any ray's reach at s_max = 0.15 m.
+
+* E2P (stop -> pushing): both sides flanked.
+* E1P (pushing -> stop): a side not flanked (no guider nor obstacle there),
+  which includes no guider near at all when no obstacle flanks either.
+* Extra hold (not in Table I): while the leader's range-and-bearing reading is
+  within the length of the object chain plus ``push_pack_slack``, the objects
+  are packed against the leader; the pusher stands (state ``stop``) rather
+  than crush them sideways out of the corridor.
+
+Pushing (Alg. 3): forward at ``push_speed``, turning towards the side whose
+reading is larger (the freer side: Alg. 3's counter-clockwise when the left
+is free, clockwise when the right is), as a proportional law on the
+difference of the side readings, plus a pull towards the leader's bearing
+when it is ahead (it keeps the chain of objects in line with the leader).
+
+Uses only ``ranges``, ``neighbours`` and ``inbox``-free local sensing.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from robot_agent.controllers._common import cached_gains, clamp, min_over, sector
+from robot_agent.interfaces import AgentConfig, Command, Payload, SensePacket
+from robot_agent.params import Gains
+
+STOP_S = "stop"
+PUSHING = "pushing"
+
+
+@dataclass(frozen=True, slots=True)
+class PusherState:
+    mode: str
+    """``stop`` or ``pushing``."""
+    ticks: int
+
+
+_SEC: dict[tuple[float, ...], tuple[tuple[int, ...], tuple[int, ...]]] = {}
+
+
+def _sides(angles: Sequence[float]) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    key = tuple(angles)
+    s = _SEC.get(key)
+    if s is None:
+        d = math.radians
+        s = (sector(angles, d(30), d(150)), sector(angles, d(-150), d(-30)))
+        _SEC[key] = s
+    return s
+
+
+def chain_length(config: AgentConfig) -> float:
+    """Leader-to-pusher centre distance with the objects packed between them (eq. (1))."""
+    r = config.robot.radius
+    return 2 * r + sum(2 * x for x in config.object_radii)
+
+
+def flanks(percept: SensePacket, config: AgentConfig, g: Gains
+           ) -> tuple[bool, bool, float, float]:
+    """(left flanked, right flanked, left reading, right reading)."""
+    left_i, right_i = _sides(config.robot.sensor_angles)
+    sl = min_over(percept.ranges, left_i, g.s_max)
+    sr = min_over(percept.ranges, right_i, g.s_max)
+    fl = sl < g.s_max
+    fr = sr < g.s_max
+    if not (fl and fr):
+        lo = math.radians(20)
+        for n in percept.neighbours:
+            if n.id == "L" or n.distance > g.push_flank:
+                continue
+            sb = math.sin(n.bearing)
+            if abs(n.bearing) < lo or abs(n.bearing) > math.pi - lo:
+                continue
+            if sb > 0:
+                fl = True
+            else:
+                fr = True
+    return fl, fr, sl, sr
+
+
+class PusherController:
+    def initial_state(self, config: AgentConfig) -> PusherState:
+        return PusherState(STOP_S, 0)
+
+    def state_name(self, state: PusherState) -> str:
+        return state.mode
+
+    def step(self, state: PusherState, percept: SensePacket, config: AgentConfig
+             ) -> tuple[PusherState, Command, Sequence[Payload]]:
+        g = cached_gains(config)
+        fl, fr, sl, sr = flanks(percept, config, g)
+        lead = None
+        for n in percept.neighbours:
+            if n.id == "L":
+                lead = n
+        packed = lead is not None and lead.distance < chain_length(config) + g.push_pack_slack
+        mode = PUSHING if (fl and fr and not packed) else STOP_S
+        ticks = state.ticks + 1 if mode == state.mode else 0
+        if mode == STOP_S:
+            return PusherState(mode, ticks), Command(0.0, 0.0), ()
+        w = g.push_center_gain * (sl - sr)
+        if lead is not None and abs(lead.bearing) < math.radians(60):
+            w += g.push_leader_gain * lead.bearing
+        w = clamp(w, -0.5 * g.w_max, 0.5 * g.w_max)
+        v = g.push_speed
+        if lead is not None:
+            # slow down over the last stretch before the objects are packed
+            gap = lead.distance - chain_length(config) - g.push_pack_slack
+            v = min(v, max(0.2 * g.push_speed, 2.0 * gap))
+        return PusherState(mode, ticks), Command(v, w), ()

@@ -1,0 +1,146 @@
+"""Neighbour radio helpers: order relay and state gossip (section V-A, V-B).
+
+The radio reaches only robots within ``comm_range`` (about two robots along a
+row by default), so nothing here broadcasts globally: every message is a local
+broadcast, and information crosses the team hop by hop.
+
+Payloads (msgpack-able dicts, finite numbers only, kept small):
+
+``{"kind": "leader", "gamma": float, "phi": float, "phi1": float, "phi2": float, "mode": str}``
+    The leader's beacon, every tick. ``gamma`` is its target heading and
+    ``phi1``/``phi2`` the VEDF rotations of eq. (8) for rows 1 and 2, all
+    map-frame rad (usable with a guider's compass); ``phi`` repeats the
+    rotation of the row currently being lined up (row 2's when none).
+
+``{"kind": "order", "to": id, "n": int, "cmd": "fic"|"line", "row": 1|2,
+"style": +1|-1, "gamma": float, "phi": float, "hop": int}``
+    An order of the leader (Alg. 4). ``n`` numbers orders uniquely and
+    increasingly; ``row`` is the row (slot) the guider will join; ``style``
+    the side it keeps its boundary on while following in contact (+1: left,
+    turning counter-clockwise when it loses contact, the 1st-row rule of
+    Alg. 1; -1: right, the 2nd-row rule). ``gamma``/``phi`` are map-frame
+    angles: the receiver needs nothing but its compass and its
+    range-and-bearing reading of ``L`` to build the reference point and the
+    field. The leader repeats an order every tick until the guider's gossip
+    acknowledges it; every other guider relays each order it hears, once per
+    ``retry`` ticks and up to :data:`MAX_HOPS` hops.
+
+``{"kind": "gs", "t": [[id, code, row, n, age], ...]}``
+    State gossip: each guider's FSM state code (:data:`CODES`), current row,
+    the number of the last order it executed, and the entry's age in ticks
+    (0 from the robot itself, +1 per hop and per tick). The leader learns the
+    team's states (Alg. 4's "all guiders stop") and who is alive (a killed
+    guider's entry only ages) from it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+from robot_agent.interfaces import Message, Payload
+
+#: FSM state codes carried by gossip.
+CODES = {"stop": 0, "following-in-contact": 1, "lining-up": 2}
+NAMES = {v: k for k, v in CODES.items()}
+
+#: Orders are not relayed beyond this many hops (a row of 7 at 2 robots a hop needs 4).
+MAX_HOPS = 12
+
+#: A gossip entry: (id, state code, row, last order number, age in ticks).
+Entry = tuple[str, int, int, int, int]
+Table = tuple[Entry, ...]
+
+
+def merge_gossip(table: Table, inbox: Iterable[Message], own: Entry | None,
+                 max_age: int) -> Table:
+    """Age every entry by one tick, merge what neighbours gossiped, put ``own`` at age 0.
+
+    The freshest (smallest age) entry per id wins; ties keep the stored one.
+    Entries older than ``max_age`` are kept but no longer spread further by
+    :func:`gossip_payload` callers that filter on age. Result is sorted by id,
+    so the outcome does not depend on message order.
+    """
+    best: dict[str, Entry] = {e[0]: (e[0], e[1], e[2], e[3], e[4] + 1) for e in table}
+    for m in inbox:
+        p = m.payload
+        if p.get("kind") != "gs":
+            continue
+        rows = p.get("t")
+        if not isinstance(rows, list):
+            continue
+        for e in rows:
+            if not (isinstance(e, list) and len(e) == 5 and isinstance(e[0], str)):
+                continue
+            cand: Entry = (e[0], int(e[1]), int(e[2]), int(e[3]), int(e[4]) + 1)
+            cur = best.get(cand[0])
+            if cur is None or cand[4] < cur[4]:
+                best[cand[0]] = cand
+    if own is not None:
+        best[own[0]] = own
+    return tuple(best[k] for k in sorted(best) if best[k][4] <= 4 * max_age)
+
+
+def gossip_payload(table: Table, max_age: int) -> dict[str, Any]:
+    """The gossip message: entries younger than ``max_age`` (older ones are left to die)."""
+    return {"kind": "gs", "t": [list(e) for e in table if e[4] <= max_age]}
+
+
+def entry(table: Table, robot_id: str) -> Entry | None:
+    for e in table:
+        if e[0] == robot_id:
+            return e
+    return None
+
+
+def order(to: str, n: int, cmd: str, row: int, style: int, gamma: float,
+          phi: float) -> dict[str, Any]:
+    """An order payload as the leader sends it (hop 0)."""
+    return {"kind": "order", "to": to, "n": n, "cmd": cmd, "row": row, "style": style,
+            "gamma": float(gamma), "phi": float(phi), "hop": 0}
+
+
+def relay_orders(
+    me: str,
+    inbox: Sequence[Message],
+    relayed: tuple[tuple[int, int], ...],
+    tick: int,
+    retry: int,
+) -> tuple[list[Payload], list[Payload], tuple[tuple[int, int], ...]]:
+    """Split incoming orders into those for ``me`` and those to pass on.
+
+    ``relayed`` remembers (order number, tick relayed) for ``retry`` ticks: an
+    order heard again within that time is not relayed again (the leader's
+    per-tick repeats would otherwise flood the row); after it, it is, which
+    retries an order a lost message dropped. Returns (mine, to_relay,
+    new memory); ``to_relay`` payloads have ``hop`` incremented.
+    """
+    memory = {n: t for n, t in relayed if tick - t < retry}
+    mine: list[Payload] = []
+    out: list[Payload] = []
+    for m in inbox:
+        p = m.payload
+        if p.get("kind") != "order":
+            continue
+        n = p.get("n")
+        if not isinstance(n, int):
+            continue
+        if p.get("to") == me:
+            mine.append(p)
+            continue
+        hop = p.get("hop", 0)
+        if not isinstance(hop, int) or hop >= MAX_HOPS or n in memory:
+            continue
+        memory[n] = tick
+        q = dict(p)
+        q["hop"] = hop + 1
+        out.append(q)
+    return mine, out, tuple(sorted(memory.items()))
+
+
+def leader_beacon(inbox: Iterable[Message]) -> Payload | None:
+    """The leader's beacon if heard directly this tick."""
+    for m in inbox:
+        if m.sender == "L" and m.payload.get("kind") == "leader":
+            return m.payload
+    return None
