@@ -145,6 +145,7 @@ def test_foxglove_channels_use_well_known_schemas(recorded):
     assert {a.name for a in make_reader(open(recorded[0], "rb")).iter_attachments()} == {
         "scenario.toml"
     }
+    assert summary.statistics is not None
     counts = summary.statistics.channel_message_counts
     ids = {c.topic: c.id for c in summary.channels.values()}
     assert counts[ids["/scene"]] == counts[ids["/swarm/tick"]] == counts[ids["/tf"]]
