@@ -12,11 +12,20 @@ the way pymunk's ``tank.py`` example drives its tank: each robot is tied to a
 kinematic *control body* by a pivot joint and a gear joint with no error
 correction (``max_bias = 0``) and a large ``max_force``; setting the control
 body's velocity to the commanded differential-drive velocity makes the robot
-follow it with a bounded force. The robot is thus hard to push (the paper's
-guiders are not pushed aside by the objects) yet is stopped by walls,
-obstacles and other robots. Objects are dynamic discs that slide with ground
-friction (pivot and gear joints to the static body, ``max_force`` from
-Coulomb friction).
+follow it with a bounded force (:data:`ROBOT_DRIVE_FORCE`). The robot is
+thus hard to push (the paper's guiders are not pushed aside by the objects)
+yet is stopped by walls, obstacles and other robots. Drives are equal, so a
+pusher ramming an object into a guider that holds still moves it a few
+centimetres at the impact and then stalls against it. Objects are dynamic
+discs that slide with ground friction (pivot and gear joints to the static
+body, ``max_force`` from Coulomb friction, :data:`OBJECT_GROUND_MU`).
+
+Chipmunk moves bodies before it solves their velocities, so a body moves
+with the velocity of the previous substep: the first substep of a run only
+sets the speed (0.1 m/s for 10 s covers 0.1 * (2000 - 1) * 5 ms).
+
+Neighbour lists and radio inboxes are in id-string order (``G1``, ``G10``,
+``G2``, ..., ``L``, ``P``): the contract's "id order".
 
 Determinism: the only randomness is :attr:`World.rng`, seeded with the
 scenario's seed, drawn in a fixed order (sensor noise in :meth:`World.sense`,
@@ -426,17 +435,19 @@ class World:
         begin = 0
         for i in range(n):
             pose = Pose(float(xy[i, 0]), float(xy[i, 1]), theta_l[i]) if self._leader[i] else None
+            # Positional, in field order (keywords cost a third more, 16 times a
+            # tick); test_sensors pins every field's value.
             packets.append(
                 SensePacket(
-                    tick=tick,
-                    time=t,
-                    ranges=tuple(ranges_l[i]),
-                    neighbours=tuple(seen[begin : ends[i]]),
-                    heading=theta_l[i],
-                    v=odo_v[i],
-                    omega=odo_w[i],
-                    inbox=tuple(inboxes[i]),
-                    pose=pose,
+                    tick,
+                    t,
+                    tuple(ranges_l[i]),
+                    tuple(seen[begin : ends[i]]),
+                    theta_l[i],
+                    odo_v[i],
+                    odo_w[i],
+                    tuple(inboxes[i]),
+                    pose,
                 )
             )
             begin = ends[i]
