@@ -5,7 +5,9 @@ Layout (every timestamp is simulated time in ns since the run's start)::
     metadata   "swarm.start"    name, format, robot_ids/roles/object_ids (JSON lists)
     attachment "scenario.toml"  the scenario text as loaded (application/toml)
     /swarm/start    json  once, t = 0: {"format", "name", "scenario", "robot_ids",
-                                        "roles", "object_ids"}
+                                        "roles", "object_ids",
+                                        "initial": {"robots", "objects"} (the t = 0
+                                        poses the scenario resolves to, if it loads)}
     /swarm/tick     json  per tick: {"tick", "time", "robots": [[x, y, theta]...],
                                      "objects": [[x, y, theta]...], "states": [str...],
                                      "commands": [[v, omega]...],
@@ -13,7 +15,8 @@ Layout (every timestamp is simulated time in ns since the run's start)::
     /swarm/event    json  per event: {"time", "kind", ...fields}; ``state`` events
                           (robot, from, to) are derived here by comparing ticks
     /swarm/summary  json  once, at close: {"summary": {...the world's...},
-                                           "trajectory_sha256", "ticks", "time"}
+                                           "trajectory_sha256", "hash_covers",
+                                           "ticks", "time"}
     /scene          foxglove.SceneUpdate      per tick: arena, obstacles, goal,
                                               robots, objects (map frame)
     /tf             foxglove.FrameTransforms  per tick: map -> each robot and object
@@ -22,7 +25,11 @@ Layout (every timestamp is simulated time in ns since the run's start)::
 
 The ``/swarm/*`` channels are the record proper: JSON writes a float with
 ``repr``, which round-trips a float64 exactly, so a reader recovers the poses
-bit for bit and can recompute ``trajectory_sha256``. The Foxglove channels use
+bit for bit and can recompute ``trajectory_sha256``. The world loop hashes
+its t = 0 poses before the first tick, which no sink is shown; ``hash_covers``
+says ``initial+ticks`` when the recorded ``initial`` poses followed by every
+tick reproduce the world's digest, ``ticks`` when the ticks alone do (or the
+world gave none). The Foxglove channels use
 the SDK's well-known protobuf schemas, so the file opens in Foxglove as is.
 
 Crash safety: a chunk is closed and the OS file flushed every
