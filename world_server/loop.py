@@ -222,7 +222,6 @@ class Simulation:
         next_deadline = wall0
         reason = "max_time"
         success = False
-        self.hash.update(world.robot_poses(), world.object_poses())
         ticks_run = 0
         try:
             for tick in range(max_ticks):

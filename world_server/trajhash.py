@@ -1,6 +1,7 @@
 """The run's fingerprint: ``trajectory_sha256`` over every tick's poses.
 
-Per tick, in tick order, the hash takes the float64 little-endian bytes of the
+Per tick, in tick order, after that tick's physics (so the poses at t = 0
+are not in it: they follow from the scenario), the hash takes the float64 little-endian bytes of the
 robots' poses (N x 3: x, y, theta, robots in scenario order) followed by the
 objects' poses (M x 3). Recomputing it from a record gives the same digest.
 """
