@@ -15,6 +15,7 @@ import logging
 import os
 import sys
 import threading
+import time
 from pathlib import Path
 from typing import Any
 
@@ -58,7 +59,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                    help="periods without a sense packet before stopping "
                         f"(default {WATCHDOG_PERIODS})")
     p.add_argument("--config-timeout", type=float, default=30.0,
-                   help="seconds to wait for the world server's config (default 30)")
+                   help="seconds to wait for the world server and its config (default 30)")
     p.add_argument("--exit-with-parent", action="store_true",
                    help="exit when the process that started this agent dies (the launcher sets it)")
     p.add_argument("-v", "--verbose", action="store_true")
@@ -89,11 +90,16 @@ def main(argv: list[str] | None = None) -> int:
     except ZenohConfigError as exc:
         print(f"robot-agent: {exc}", file=sys.stderr)
         return 2
-    try:
-        session = zenoh.open(conf)
-    except Exception as exc:
-        print(f"robot-agent: cannot open a Zenoh session: {exc}", file=sys.stderr)
-        return 1
+    # A robot may boot before its world server (or gateway): keep trying.
+    deadline = time.monotonic() + args.config_timeout
+    while True:
+        try:
+            session = zenoh.open(conf)
+            break
+        except zenoh.ZError as exc:
+            if time.monotonic() > deadline or stop.wait(0.5):
+                print(f"robot-agent: cannot open a Zenoh session: {exc}", file=sys.stderr)
+                return 1
     try:
         try:
             config = fetch_config(session, args.run, args.robot_id, args.config_timeout)

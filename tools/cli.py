@@ -22,6 +22,7 @@ SUBCOMMAND_MODULES = (
     "animate",
     "inspect",
     "replay",
+    "router",
     "scenarios",
 )
 

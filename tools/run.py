@@ -31,6 +31,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from robot_agent.zenoh_link import ZenohConfigError
 from world_server.loop import LoopOptions, Progress
 from world_server.scenario import Scenario, ScenarioError, load_scenario
 
@@ -409,6 +410,9 @@ def cmd_run(args: argparse.Namespace) -> int:
             summary.update(mode="processes", clock=args.clock)
     except ScenarioError as exc:
         print(f"swarm run: {exc}", file=sys.stderr)
+        return 2
+    except ZenohConfigError as exc:
+        print(f"swarm run: zenoh config: {exc}", file=sys.stderr)
         return 2
     except Exception as exc:
         from world_server.server import StartupError
