@@ -23,6 +23,7 @@ SUBCOMMAND_MODULES = (
     "inspect",
     "replay",
     "router",
+    "compose",
     "scenarios",
 )
 
