@@ -23,7 +23,8 @@ def register(sub: Any) -> None:
                        description=__doc__.split("\n\n")[0])
     p.add_argument("scenario", help="a built-in scenario name or a path")
     p.add_argument("-o", "--output", help="file to write (default: stdout)")
-    p.add_argument("--image", default="swarm-transport", help="image name (default swarm-transport)")
+    p.add_argument("--image", default="swarm-transport",
+                   help="image name (default swarm-transport)")
     p.set_defaults(func=cmd_compose)
 
 

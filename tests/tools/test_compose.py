@@ -5,10 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import yaml
+from swarm_tools.compose import compose_yaml
 
 import robot_agent.main
 import world_server.main
-from swarm_tools.compose import compose_yaml
 from world_server.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[2]
