@@ -30,7 +30,7 @@ DEFAULTS: dict[str, tuple[float, str, str]] = {
     "advance_extra_r": (0.15, "r", "choice: the leader advances 2r + eps + this per cycle, so "
                         "the new head has room beside the old one (gap stays < any object)"),
     # --- guider, following-in-contact (Alg. 1) ----------------------------------
-    "fic_speed": (0.8, "max_speed", "choice: forward speed while following in contact"),
+    "fic_speed": (1.0, "max_speed", "choice: forward speed while following in contact"),
     "fic_lost_speed": (0.45, "max_speed", "choice: speed on the arc when nothing is seen (Alg. 1 "
                        "first case), slower so the arc hugs a robot's back"),
     "s_desired_s": (0.45, "s_max", "Alg. 1 s_desired; 0.45 s_max keeps the follower's centre "
@@ -40,6 +40,9 @@ DEFAULTS: dict[str, tuple[float, str, str]] = {
                           "lost (a robot's back: r + s_desired + r)"),
     "fic_front_block_s": (0.6, "s_max", "choice: a front reading below this turns the guider "
                           "in place away from its boundary"),
+    "fic_free_block_s": (0.9, "s_max", "choice: a reading this close on the free side's front "
+                         "diagonal (30..75 deg) also turns the guider away: gaps narrower "
+                         "than ~2r + s_max (the corridor's mouth) are closed to followers"),
     "fic_turn_rate": (0.7, "max_turn_rate", "choice: turn rate of the away-from-boundary turn"),
     # --- guider, lining-up (Alg. 2, eqs. (3)-(7)) ---------------------------------
     "line_speed": (0.6, "max_speed", "choice: cruise speed along the dipole field line"),
@@ -62,6 +65,9 @@ DEFAULTS: dict[str, tuple[float, str, str]] = {
     "front_side_deg": (60.0, "deg", "Alg. 4 front-side reading s_{+-pi/3}"),
     "lineup_order_s": (1.0, "s_max", "Alg. 4 / E2G: order lining-up when the moving guider is "
                        "within 2r + this*s_max of the reference point"),
+    "lead_wait_r": (2.5, "r", "choice (not in Table I): E1L also needs the pusher's "
+                    "range-and-bearing reading within the object chain's length plus this, "
+                    "so the leader never runs away from the objects"),
     "dead_after": (2.0, "s", "Sec. V-B: a guider not heard of (gossip) for this long is excluded"),
     "order_retry": (0.5, "s", "choice: a relay repeats an unacknowledged order this often"),
     "lane_clear_r": (0.25, "r", "choice: a route or approach lane is clear when it keeps r + "
@@ -75,10 +81,13 @@ DEFAULTS: dict[str, tuple[float, str, str]] = {
     # --- pusher (Alg. 3) ---------------------------------------------------------------
     "push_speed": (0.4, "max_speed", "choice: pushing speed; slower than the leader so the "
                    "objects stay packed, fast enough to keep up with the cycles"),
-    "push_center_gain": (3.0, "rad/s per s_max", "Alg. 3 turning, as a P law on the "
-                         "difference of the side readings"),
-    "push_leader_gain": (0.8, "1/s", "choice: turn towards the leader's bearing (range and "
+    "push_center_gain": (1.0, "rad/s per s_max", "Alg. 3 turning, as a P law on the "
+                         "difference of the side readings (weak: a wall's gap reads as free)"),
+    "push_center_max": (0.3, "rad/s", "choice: the centring turn is clipped to this; "
+                        "measured: 1.25 rad/s spun the pusher round at the box's corner"),
+    "push_leader_gain": (1.5, "1/s", "choice: turn towards the leader's bearing (range and "
                          "bearing), which keeps the object chain in line"),
+    "push_align_gain": (1.0, "1", "choice: K of the push-towards-the-leader law"),
     "push_flank_r": (5.0, "r", "E1P/E2P: a guider within this (centre to centre) on a side "
                      "flanks the pusher; 2 (2r + eps) covers the next guider after a tail leaves"),
     "push_pack_slack_r": (0.4, "r", "choice: the pusher holds when the leader is within the "
@@ -106,6 +115,7 @@ class Gains:
     fic_gain: float
     fic_lost_radius: float
     fic_front_block: float
+    fic_free_block: float
     fic_turn_rate: float
     line_speed: float
     line_slow_dist: float
@@ -117,6 +127,7 @@ class Gains:
     lead_turn_gain: float
     lead_lookahead: float
     lead_arrive: float
+    lead_wait: float
     slot_free: float
     side_sector: float
     front_side: float
@@ -130,7 +141,9 @@ class Gains:
     plan_grid: float
     push_speed: float
     push_center_gain: float
+    push_center_max: float
     push_leader_gain: float
+    push_align_gain: float
     push_flank: float
     push_pack_slack: float
 
@@ -166,6 +179,7 @@ def gains(config: AgentConfig) -> Gains:
         fic_gain=t["fic_gain"] / s,
         fic_lost_radius=t["fic_lost_radius_r"] * r,
         fic_front_block=t["fic_front_block_s"] * s,
+        fic_free_block=t["fic_free_block_s"] * s,
         fic_turn_rate=t["fic_turn_rate"] * w,
         line_speed=t["line_speed"] * v,
         line_slow_dist=t["line_slow_dist_r"] * r,
@@ -177,6 +191,7 @@ def gains(config: AgentConfig) -> Gains:
         lead_turn_gain=t["lead_turn_gain"],
         lead_lookahead=t["lead_lookahead_r"] * r,
         lead_arrive=t["lead_arrive_r"] * r,
+        lead_wait=t["lead_wait_r"] * r,
         slot_free=advance,
         side_sector=math.radians(t["side_sector_deg"]),
         front_side=math.radians(t["front_side_deg"]),
@@ -190,7 +205,9 @@ def gains(config: AgentConfig) -> Gains:
         plan_grid=t["plan_grid_r"] * r,
         push_speed=t["push_speed"] * v,
         push_center_gain=t["push_center_gain"] / s,
+        push_center_max=t["push_center_max"],
         push_leader_gain=t["push_leader_gain"],
+        push_align_gain=t["push_align_gain"],
         push_flank=t["push_flank_r"] * r,
         push_pack_slack=t["push_pack_slack_r"] * r,
     )

@@ -26,9 +26,13 @@ boundary on the left, turning counter-clockwise when contact is lost, the
 * s < s_desired: turn away; s_desired < s <= s_max: turn towards (Alg. 1,
   second and third cases), here as a proportional law sigma K (s - s_desired)
   instead of bang-bang, which would zig-zag at 20 Hz;
-* something dead ahead (front rays within 30 deg below ``fic_front_block``):
-  turn in place away from the boundary. Not in Alg. 1, which assumes the
-  guider never meets a robot head on; a tail starting behind its own row does.
+* something ahead (rays within 30 deg of the front below ``fic_front_block``,
+  or rays 30..75 deg on the free side below ``fic_free_block``): turn in place away from the
+  boundary. Not in Alg. 1, which assumes the guider never meets a robot head
+  on; a tail starting behind its own row does. Counting the free side's
+  diagonal makes a gap narrower than the robot plus s_desired on each side
+  (the corridor's mouth behind the pusher) closed: the follower goes round
+  it instead of into it.
 
 The boundary is whatever the rays see: the row's robots, other guiders,
 obstacles or walls (Alg. 1: "along the robot formation or surrounding
@@ -62,6 +66,13 @@ STOP_S = "stop"
 FIC = "following-in-contact"
 LINE = "lining-up"
 
+#: ``GuiderState.lost`` while the guider turns in place to the order's gamma
+#: before following: a tail may have stopped facing anywhere (it arrived along
+#: its field line), Alg. 1 assumes it faces along the row.
+ALIGN = -2
+#: Heading error, rad, at which the alignment ends.
+ALIGN_TOL = 0.15
+
 
 @dataclass(frozen=True, slots=True)
 class GuiderState:
@@ -85,7 +96,8 @@ class GuiderState:
     ticks: int
     """Ticks spent in the current mode."""
     lost: int = -1
-    """Ticks since the follower last saw anything (-1: not since the order)."""
+    """Ticks since the follower last saw anything (-1: not since the order;
+    ``ALIGN``: still turning to the order's gamma)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -95,6 +107,9 @@ class _Sectors:
     diag_l: tuple[int, ...]
     diag_r: tuple[int, ...]
     front: tuple[int, ...]
+    free_l: tuple[int, ...]
+    """The left diagonal: the free side of a follower keeping its boundary right."""
+    free_r: tuple[int, ...]
 
 
 _SECTORS: dict[tuple[float, ...], _Sectors] = {}
@@ -111,6 +126,8 @@ def _sectors(angles: Sequence[float]) -> _Sectors:
             diag_l=sector(angles, d(20), d(60)),
             diag_r=sector(angles, d(-60), d(-20)),
             front=sector(angles, d(-30), d(30)),
+            free_l=sector(angles, d(30), d(75)),
+            free_r=sector(angles, d(-75), d(-30)),
         )
         _SECTORS[key] = s
     return s
@@ -125,14 +142,16 @@ def follow_in_contact(ranges: Sequence[float], angles: Sequence[float], sigma: i
     guider goes straight (Alg. 1's last case) until it meets a boundary."""
     sec = _sectors(angles)
     s_max = g.s_max
+    # ahead, or ahead on the free side: a narrow passage counts as closed
     front = min_over(ranges, sec.front, s_max)
+    free_diag = min_over(ranges, sec.free_r if sigma > 0 else sec.free_l, s_max)
     if sigma > 0:
         side = min_over(ranges, sec.side_l, s_max)
         diag = min_over(ranges, sec.diag_l, s_max)
     else:
         side = min_over(ranges, sec.side_r, s_max)
         diag = min_over(ranges, sec.diag_r, s_max)
-    if front < g.fic_front_block:
+    if front < g.fic_front_block or free_diag < g.fic_free_block:
         return Command(0.0, -sigma * g.fic_turn_rate)
     near = min(side, diag * 0.8) if diag < s_max else side
     if near >= s_max * 0.999:
@@ -205,13 +224,19 @@ class GuiderController:
             if cmd == "fic":
                 s = replace(s, mode=FIC, style=int(o["style"]), target_row=int(o["row"]),
                             gamma=float(o["gamma"]), phi=float(o["phi"]), order_n=n, ticks=0,
-                            lost=-1)
+                            lost=ALIGN)
             elif cmd == "line":
                 s = replace(s, mode=LINE, target_row=int(o["row"]), gamma=float(o["gamma"]),
                             phi=float(o["phi"]), order_n=n, ticks=0)
         angles = config.robot.sensor_angles
         cmd_out = Command(0.0, 0.0)
-        if s.mode != STOP_S:
+        aligning = s.mode == FIC and s.lost == ALIGN
+        if aligning:
+            err = math.remainder(s.gamma - percept.heading, 2 * math.pi)
+            if abs(err) < ALIGN_TOL:
+                s = replace(s, lost=-1)
+                aligning = False
+        if s.mode != STOP_S and not aligning:
             seen = min(percept.ranges) < g.s_max if percept.ranges else False
             s = replace(s, lost=0 if seen else (-1 if s.lost < 0 else s.lost + 1))
         if s.mode == LINE:
@@ -230,6 +255,9 @@ class GuiderController:
                 else:
                     cmd_out = line_up(sx, sy, percept.heading, percept.v, percept.omega,
                                       s.phi, g, config.dt)
+        elif aligning:
+            err = math.remainder(s.gamma - percept.heading, 2 * math.pi)
+            cmd_out = Command(0.0, clamp(3.0 * err, -g.fic_turn_rate, g.fic_turn_rate))
         elif s.mode == FIC:
             cmd_out = follow_in_contact(percept.ranges, angles, s.style, g, s.lost, config.dt)
         own: radio.Entry = (me, radio.CODES[s.mode], s.row, s.order_n, 0)

@@ -19,7 +19,10 @@ Side readings (E1L/E2L). A side k is *guarded* when
   explains: an obstacle or a wall) is within s_max on a ray within
   30..130 deg of that side: the obstacle replaces the row (section IV).
 
-E2L (moving -> stop): a side is not guarded. E1L (stop -> moving): both are.
+E2L (moving -> stop): a side is not guarded. E1L (stop -> moving): both are,
+nobody is lining up, and (our guard, not in Table I) the pusher's
+range-and-bearing reading is within the object chain's length plus
+``lead_wait``: the leader never runs away from the objects it leads.
 The leader brakes on a ramp towards the point where a head leaves its slot,
 so it stops one slot further on each cycle.
 
@@ -318,7 +321,8 @@ class LeaderController:
         if mode == MOVE and (done or not (guard[0] and guard[1])):
             mode = STOP_S  # E2L (or arrived)
         elif mode == STOP_S and not done and guard[0] and guard[1] \
-                and not any(t.phase == "line" for t in travellers):
+                and not any(t.phase == "line" for t in travellers) \
+                and self._pusher_near(percept, config, g):
             mode = MOVE  # E1L
         # --- Algorithm 4 (orders), only in stop
         next_n = s.next_n
@@ -379,6 +383,15 @@ class LeaderController:
         return new, cmd, out
 
     # ------------------------------------------------------------------ helpers
+    @staticmethod
+    def _pusher_near(percept: SensePacket, config: AgentConfig, g: Gains) -> bool:
+        """The pusher (range and bearing) is within the object chain plus ``lead_wait``."""
+        chain = 2 * g.r + sum(2 * x for x in config.object_radii)
+        for n in percept.neighbours:
+            if n.id == "P":
+                return n.distance <= chain + g.lead_wait
+        return False
+
     def _beacon(self, s: LeaderState) -> Payload:
         line = [t for t in s.travellers if t.phase == "line"]
         phi = line[0].phi if line else s.phis[1]
@@ -433,18 +446,45 @@ class LeaderController:
             return _lane_clear(smap, [*lane, front, slot] if via != row else [*lane, slot],
                                need, step)
 
-        t = tail(row)
+        # A stranded tail of the other row (its own lane blocked by an obstacle)
+        # that can come round this row's outside joins this row now, while it
+        # is still within radio reach (the paper's e-puck run: "the leader
+        # ordered the guider robot to locate in the second row").
+        t2 = tail(other)
+        if t2 is not None and smap is not None:
+            other_slot = slot_map(x, y, gamma, other, off)
+            lane2 = _outside_lane(rows, est, other, width, t2, gamma)
+            if not _lane_clear(smap, [*lane2, other_slot], need, step) \
+                    and cross_route(t2, row):
+                return t2, own_style
+        mine = [i for i in rows[row - 1] if i not in busy]
+        theirs = [i for i in rows[other - 1] if i not in busy]
+        t = mine[-1] if len(mine) >= 2 else None  # never the row's head itself
+        t2 = theirs[-1] if len(theirs) >= 3 else None
+
+        def from_other() -> tuple[str, int] | None:
+            if t2 is not None and own_route(t2, other):
+                return t2, -own_style
+            return None
+
+        # Re-symmetrise (section IV): a row shorter by two or more takes the
+        # other row's tail, round the other row's outside and the leader's front.
+        if len(theirs) - len(mine) >= 2:
+            pick = from_other()
+            if pick is not None:
+                return pick
         if t is not None:
             if own_route(t, row):
                 return t, own_style
             if cross_route(t, other):
                 return t, -own_style
-        t2 = tail(other)
-        if t2 is not None and len([i for i in rows[other - 1] if i not in busy]) > 2:
-            if own_route(t2, other):
-                return t2, -own_style
+        pick = from_other()
+        if pick is not None:
+            return pick
         if t is not None:
             return t, own_style
+        if mine:
+            return mine[-1], own_style
         return None
 
     def _choose_phi(self, smap: StaticMap | None, sx: float, sy: float, px: float, py: float,

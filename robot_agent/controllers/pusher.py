@@ -3,7 +3,7 @@
 States: ``stop`` and ``pushing``; both events are the pusher's own.
 
 A side is *flanked* when something stands beside the pusher on it: a range
-ray within 30..150 deg on that side reads below s_max (a guider, an obstacle,
+ray within 50..150 deg (narrower rays see the object it pushes) on that side reads below s_max (a guider, an obstacle,
 a wall), or a guider's range-and-bearing reading lies on that side within
 ``push_flank`` (centre to centre). The second clause is the "|p_i^G - p^P|"
 term of E1P: right after a tail leaves, the next guider of the row stands
@@ -19,9 +19,12 @@ term of E1P: right after a tail leaves, the next guider of the row stands
 
 Pushing (Alg. 3): forward at ``push_speed``, turning towards the side whose
 reading is larger (the freer side: Alg. 3's counter-clockwise when the left
-is free, clockwise when the right is), as a proportional law on the
-difference of the side readings, plus a pull towards the leader's bearing
-when it is ahead (it keeps the chain of objects in line with the leader).
+is free, clockwise when the right is), as a weak, clipped proportional law
+on the difference of the side readings, plus the push-towards-a-goal law
+with the leader as the goal: steer to b_o + K (b_o - b_L), b_o the bearing
+of the object ahead (front rays), b_L the leader's (range and bearing), so
+the pusher slides round behind the object until the object lies on the line
+to the leader (a round object pushed off-centre otherwise slips sideways).
 
 Uses only ``ranges``, ``neighbours`` and ``inbox``-free local sensing.
 """
@@ -32,7 +35,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from robot_agent.controllers._common import cached_gains, clamp, min_over, sector
+from robot_agent.controllers._common import cached_gains, clamp, min_over, sector, wrap
 from robot_agent.interfaces import AgentConfig, Command, Payload, SensePacket
 from robot_agent.params import Gains
 
@@ -55,9 +58,29 @@ def _sides(angles: Sequence[float]) -> tuple[tuple[int, ...], tuple[int, ...]]:
     s = _SEC.get(key)
     if s is None:
         d = math.radians
-        s = (sector(angles, d(30), d(150)), sector(angles, d(-150), d(-30)))
+        s = (sector(angles, d(50), d(150)), sector(angles, d(-150), d(-50)))
         _SEC[key] = s
     return s
+
+
+def _object_bearing(ranges: Sequence[float], angles: Sequence[float], s_max: float
+                    ) -> float | None:
+    """Direction of the nearest thing within 30 deg of the front (the object
+    being pushed), rad, interpolated between the two closest rays; None if none."""
+    best_i, best = -1, s_max
+    for i, a in enumerate(angles):
+        if abs(wrap(a)) <= math.radians(30) and ranges[i] < best:
+            best_i, best = i, ranges[i]
+    if best_i < 0:
+        return None
+    # weight the rays that see it by closeness
+    num = den = 0.0
+    for i, a in enumerate(angles):
+        if abs(wrap(a)) <= math.radians(30) and ranges[i] < s_max:
+            wgt = (s_max - ranges[i]) ** 2
+            num += wgt * wrap(a)
+            den += wgt
+    return num / den if den > 0 else wrap(angles[best_i])
 
 
 def chain_length(config: AgentConfig) -> float:
@@ -109,11 +132,18 @@ class PusherController:
         ticks = state.ticks + 1 if mode == state.mode else 0
         if mode == STOP_S:
             return PusherState(mode, ticks), Command(0.0, 0.0), ()
-        w = g.push_center_gain * (sl - sr)
-        if lead is not None and abs(lead.bearing) < math.radians(60):
-            w += g.push_leader_gain * lead.bearing
-        w = clamp(w, -0.5 * g.w_max, 0.5 * g.w_max)
+        w = clamp(g.push_center_gain * (sl - sr), -g.push_center_max, g.push_center_max)
+        obj = _object_bearing(percept.ranges, config.robot.sensor_angles, g.s_max)
         v = g.push_speed
+        if lead is not None:
+            want = lead.bearing
+            if obj is not None:
+                # push towards the leader: get the object between us and it
+                want += clamp(g.push_align_gain * wrap(obj - lead.bearing), -0.35, 0.35)
+            w += g.push_leader_gain * wrap(want)
+            if abs(lead.bearing) > 0.5 * math.pi:
+                v = 0.0  # facing away from the leader: turn in place first
+        w = clamp(w, -0.5 * g.w_max, 0.5 * g.w_max)
         if lead is not None:
             # slow down over the last stretch before the objects are packed
             gap = lead.distance - chain_length(config) - g.push_pack_slack
