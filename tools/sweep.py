@@ -120,15 +120,15 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     for r in rows:
         ov = r["overrides"]
         v = json.dumps(ov[args.field])
-        seed = str(ov.get("seed", "-"))
+        seed_txt = str(ov.get("seed", "-"))
         if "invalid" in r:
-            print(f"{v:>24}  {seed:>4}  {'-':>3}  {'-':>8}  {'-':>7}  {'-':>8}  "
+            print(f"{v:>24}  {seed_txt:>4}  {'-':>3}  {'-':>8}  {'-':>7}  {'-':>8}  "
                   f"invalid: {r['invalid'].split(': ', 2)[-1]}")
             continue
         ok = "yes" if r["success"] else "no"
         t = f"{r['time_s']:.1f}" if r["success"] else "-"
         dist = ", ".join(f"{d:.2f}" for d in r["distances"])
-        print(f"{v:>24}  {seed:>4}  {ok:>3}  {t:>8}  {str(r['escaped']):>7}  "
+        print(f"{v:>24}  {seed_txt:>4}  {ok:>3}  {t:>8}  {str(r['escaped']):>7}  "
               f"{r['contacts']:>8}  {r['reason']} (to goal: {dist} m)")
     good = [r for r in rows if r.get("success") and not r.get("escaped")]
     if good and args.field == "formation.guiders":

@@ -7,8 +7,8 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from swarm_tools.cli import main
+
 from tests.world_server.test_scenario import BAD_CASES
 
 REPO = Path(__file__).resolve().parents[2]
