@@ -139,31 +139,46 @@ def _floats(seq: Any, name: str) -> tuple[float, ...]:
     return tuple(out)
 
 
-def _payload_ok(p: Any, depth: int = 0) -> bool:
-    """True if p is a msgpack-able payload with finite numbers only."""
-    t = type(p)
-    if t is dict:
-        if depth > 8:
-            return False
-        for k, v in p.items():
-            tv = type(v)
-            if type(k) is not str:
-                return False
-            if tv is float:
-                if not _isfinite(v):
+def _payload_ok(p: Any) -> bool:
+    """True if p holds only str-keyed maps, lists, finite floats, ints, str, bool, None.
+
+    Iterative (no recursion to exhaust) and inlined: inboxes carry every
+    neighbour's payloads each tick, so this runs hundreds of times per tick.
+    Nesting depth is already bounded by the msgpack decoder.
+    """
+    stack = [p]
+    pop, push = stack.pop, stack.append
+    while stack:
+        x = pop()
+        t = type(x)
+        if t is dict:
+            for k, v in x.items():
+                if type(k) is not str:
                     return False
-            elif tv is str or tv is int or tv is bool or v is None:
-                continue
-            elif not _payload_ok(v, depth + 1):
+                tv = type(v)
+                if tv is float:
+                    if v - v != 0.0:  # nan - nan and inf - inf are nan
+                        return False
+                elif tv is dict or tv is list:
+                    push(v)
+                elif not (tv is str or tv is int or tv is bool or v is None):
+                    return False
+        elif t is list:
+            for v in x:
+                tv = type(v)
+                if tv is float:
+                    if v - v != 0.0:
+                        return False
+                elif tv is dict or tv is list:
+                    push(v)
+                elif not (tv is str or tv is int or tv is bool or v is None):
+                    return False
+        elif t is float:
+            if x - x != 0.0:
                 return False
-        return True
-    if t is list:
-        if depth > 8:
+        elif not (t is str or t is int or t is bool or x is None):
             return False
-        return all(_payload_ok(x, depth + 1) for x in p)
-    if t is float:
-        return _isfinite(p)
-    return t is int or t is str or t is bool or p is None
+    return True
 
 
 # ---------------------------------------------------------------- sense

@@ -84,7 +84,7 @@ def test_bad_sense_packets_are_refused_by_kind(data: bytes, kind: str) -> None:
         ({"omega": -math.inf}, "nonfinite"),
         ({"v": "fast"}, "malformed"),
         ({"id": 5}, "malformed"),
-        ({"outbox": [{"deep": [[[[[[[[[[[1]]]]]]]]]]]}]}, "nonfinite"),
+        ({"outbox": [{"raw": b"\x00"}]}, "nonfinite"),  # bytes are no payload value
         ({"outbox": [1, 2]}, "malformed"),
         ({"state": None}, "malformed"),
     ],
