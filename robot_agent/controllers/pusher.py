@@ -3,8 +3,9 @@
 States: ``stop`` and ``pushing``; both events are the pusher's own.
 
 A side is *flanked* when something stands beside the pusher on it: a range
-ray within 50..150 deg (narrower rays see the object it pushes) on that side reads below s_max (a guider, an obstacle,
-a wall), or a guider's range-and-bearing reading lies on that side within
+ray within 50..150 deg on that side (nearer the front they see the object it
+pushes) reads below s_max (a guider, an obstacle, a wall), or a guider's
+range-and-bearing reading lies on that side within
 ``push_flank`` (centre to centre). The second clause is the "|p_i^G - p^P|"
 term of E1P: right after a tail leaves, the next guider of the row stands
 2r + eps ahead, 0.05 m beyond any ray's reach at s_max = 0.15 m.
