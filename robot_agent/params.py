@@ -45,14 +45,14 @@ DEFAULTS: dict[str, tuple[float, str, str]] = {
                          "than ~2r + s_max (the corridor's mouth) are closed to followers"),
     "fic_turn_rate": (0.7, "max_turn_rate", "choice: turn rate of the away-from-boundary turn"),
     # --- guider, lining-up (Alg. 2, eqs. (3)-(7)) ---------------------------------
-    "line_speed": (0.6, "max_speed", "choice: cruise speed along the dipole field line"),
+    "line_speed": (0.9, "max_speed", "choice: cruise speed along the dipole field line"),
     "line_slow_dist_r": (1.5, "r", "choice: below this distance to the reference point the "
                          "speed ramps down linearly"),
     "line_c": (20.0, "1/m^2", "landing-curve constant c of the bang-bang steering, eq. (4)"),
     "line_direct_r": (0.5, "r", "choice: within this distance the guider aims straight at the "
                       "point (the field's direction is singular at the origin)"),
     # --- leader ---------------------------------------------------------------------
-    "lead_speed": (0.6, "max_speed", "choice: moving-to-the-goal cruise speed"),
+    "lead_speed": (1.0, "max_speed", "choice: moving-to-the-goal cruise speed"),
     "lead_min_speed": (0.1, "max_speed", "choice: creep speed at the end of the braking ramp"),
     "lead_brake": (0.5, "max_accel", "choice: deceleration of the braking ramp before a stop"),
     "lead_turn_gain": (2.5, "1/s", "choice: heading P gain of the path follower"),
