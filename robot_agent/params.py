@@ -58,6 +58,9 @@ DEFAULTS: dict[str, tuple[float, str, str]] = {
     "lead_turn_gain": (2.5, "1/s", "choice: heading P gain of the path follower"),
     "lead_lookahead_r": (3.0, "r", "choice: pure-pursuit look-ahead on the planned path"),
     "lead_arrive_r": (0.3, "r", "choice: the leader has arrived within this of its final point"),
+    "resync": (0.5, "advance", "choice: at E2L the leader creeps on while the other side's head "
+               "would leave its slot within this fraction of a cycle's advance, so both rows "
+               "cycle together again (a row gap grows by at most 0.5 x advance = 0.13 m: still below any object)"),
     "slot_free_r": (2.6, "r", "E1L/E2L: a slot counts as held by a robot while a guider's centre "
                     "is within 2r + eps + advance_extra of it (set in code from those)"),
     "side_sector_deg": (40.0, "deg", "E1L/E2L: side readings s_{+-pi/2} are the minimum over "
@@ -129,6 +132,7 @@ class Gains:
     lead_arrive: float
     lead_wait: float
     slot_free: float
+    resync: float
     side_sector: float
     front_side: float
     lineup_order: float
@@ -193,6 +197,7 @@ def gains(config: AgentConfig) -> Gains:
         lead_arrive=t["lead_arrive_r"] * r,
         lead_wait=t["lead_wait_r"] * r,
         slot_free=advance,
+        resync=t["resync"],
         side_sector=math.radians(t["side_sector_deg"]),
         front_side=math.radians(t["front_side_deg"]),
         lineup_order=2 * r + t["lineup_order_s"] * s,

@@ -151,8 +151,10 @@ def slot_map(x: float, y: float, gamma: float, row: int, offset: float) -> Point
 
 
 def side_guards(percept: SensePacket, theta: float, gamma: float, config: AgentConfig,
-                g: Gains) -> tuple[tuple[bool, bool], tuple[bool, bool], tuple[float, float]]:
-    """((guarded 1, guarded 2), (robot in slot 1, 2), (remaining advance 1, 2)).
+                g: Gains) -> tuple[tuple[bool, bool], tuple[bool, bool], tuple[float, float],
+                                   tuple[bool, bool]]:
+    """((guarded 1, guarded 2), (robot in slot 1, 2), (remaining advance 1, 2),
+    (obstacle on side 1, 2)).
 
     The remaining advance is how much further the leader may go before the
     robot in that slot leaves it (inf when no robot is in it)."""
@@ -189,7 +191,7 @@ def side_guards(percept: SensePacket, theta: float, gamma: float, config: AgentC
             obst[k] = True
             break
     guard = (robot[0] or obst[0], robot[1] or obst[1])
-    return guard, (robot[0], robot[1]), (rem[0], rem[1])
+    return guard, (robot[0], robot[1]), (rem[0], rem[1]), (obst[0], obst[1])
 
 
 def _lane_clear(smap: StaticMap, pts: Sequence[Point], need: float, step: float) -> bool:
@@ -316,10 +318,16 @@ class LeaderController:
         if s.mode == MOVE:
             seg_h = math.atan2(path[seg + 1][1] - path[seg][1], path[seg + 1][0] - path[seg][0])
             gamma = seg_h
-        guard, robot_in, rem = side_guards(percept, th, gamma, config, g)
+        guard, robot_in, rem, obst = side_guards(percept, th, gamma, config, g)
         mode = s.mode
         if mode == MOVE and (done or not (guard[0] and guard[1])):
-            mode = STOP_S  # E2L (or arrived)
+            # E2L (or arrived). Resynchronise the rows: if the other side's head
+            # is about to leave its slot too, creep on until it has, so both
+            # tails go together (as at 26 s in the paper's Fig. 5).
+            k = 0 if guard[0] else 1  # the guarded side, if any
+            if done or not (guard[0] or guard[1]) or not robot_in[k] \
+                    or rem[k] > g.resync * g.advance or obst[k]:
+                mode = STOP_S
         elif mode == STOP_S and not done and guard[0] and guard[1] \
                 and not any(t.phase == "line" for t in travellers) \
                 and self._pusher_near(percept, config, g):

@@ -56,7 +56,7 @@ def merge_gossip(table: Table, inbox: Iterable[Message], own: Entry | None,
                  max_age: int) -> Table:
     """Age every entry by one tick, merge what neighbours gossiped, put ``own`` at age 0.
 
-    The freshest (smallest age) entry per id wins; ties keep the stored one.
+    The freshest (smallest age) entry per id wins; on a tie the one just heard.
     Entries older than ``max_age`` are kept but no longer spread further by
     :func:`gossip_payload` callers that filter on age. Result is sorted by id,
     so the outcome does not depend on message order.
@@ -74,7 +74,7 @@ def merge_gossip(table: Table, inbox: Iterable[Message], own: Entry | None,
                 continue
             cand: Entry = (e[0], int(e[1]), int(e[2]), int(e[3]), int(e[4]) + 1)
             cur = best.get(cand[0])
-            if cur is None or cand[4] < cur[4]:
+            if cur is None or cand[4] <= cur[4]:
                 best[cand[0]] = cand
     if own is not None:
         best[own[0]] = own

@@ -1,0 +1,185 @@
+"""The guider's FSM: every Table I transition (E1G, E2G, E3G), Alg. 1, relaying."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+from robot_agent.controllers import radio
+from robot_agent.controllers.guider import (
+    FIC,
+    LINE,
+    STOP_S,
+    GuiderController,
+    follow_in_contact,
+    slot_relative,
+)
+from robot_agent.interfaces import (
+    AgentConfig,
+    Message,
+    Neighbour,
+    RobotParams,
+    SensePacket,
+    TeamMember,
+)
+from robot_agent.params import gains
+
+PARAMS = RobotParams(
+    radius=0.1, max_speed=0.25, max_turn_rate=2.5, max_accel=0.5, max_turn_accel=5.0,
+    sensing_range=0.15, sensor_angles=tuple(math.radians(a) for a in range(-165, 181, 15)),
+    neighbour_range=1.0, comm_range=0.6, margin=0.05,
+)
+TEAM = (
+    TeamMember("G1", "guider", 1, 0), TeamMember("G2", "guider", 1, 1),
+    TeamMember("G3", "guider", 2, 0), TeamMember("G4", "guider", 2, 1),
+    TeamMember("L", "leader", 0, 0), TeamMember("P", "pusher", 0, 0),
+)
+
+
+def config(robot_id: str = "G2") -> AgentConfig:
+    return AgentConfig(run="t", robot_id=robot_id, role="guider", dt=0.05, robot=PARAMS,
+                       team=TEAM, object_radii=(0.14, 0.12))
+
+
+def packet(tick: int = 0, ranges: tuple[float, ...] | None = None, neighbours=(), inbox=(),
+           heading: float = 0.0) -> SensePacket:
+    n = len(PARAMS.sensor_angles)
+    return SensePacket(tick=tick, time=tick * 0.05,
+                       ranges=ranges if ranges is not None else (PARAMS.sensing_range,) * n,
+                       neighbours=tuple(neighbours), heading=heading, v=0.0, omega=0.0,
+                       inbox=tuple(inbox))
+
+
+def order(to: str, n: int, cmd: str, row: int = 1, style: int = 1, phi: float = 0.0,
+          hop: int = 0) -> Message:
+    p = radio.order(to, n, cmd, row, style, 0.0, phi)
+    p["hop"] = hop
+    return Message("G1", p)
+
+
+def test_initial_state_is_stop_in_own_row() -> None:
+    c = GuiderController()
+    s = c.initial_state(config())
+    assert c.state_name(s) == STOP_S and s.row == 1 and s.style == 1
+
+
+def test_stop_commands_zero_and_gossips_own_state() -> None:
+    c = GuiderController()
+    s, cmd, out = c.step(c.initial_state(config()), packet(), config())
+    assert (cmd.v, cmd.omega) == (0.0, 0.0)
+    gs = [p for p in out if p["kind"] == "gs"]
+    assert gs and ["G2", radio.CODES["stop"], 1, -1, 0] in gs[0]["t"]
+
+
+def test_E1G_order_starts_following_in_contact() -> None:
+    c = GuiderController()
+    s, _, _ = c.step(c.initial_state(config()), packet(inbox=[order("G2", 3, "fic", 2, -1)]),
+                     config())
+    assert s.mode == FIC and s.style == -1 and s.target_row == 2 and s.order_n == 3
+
+
+def test_E2G_order_starts_lining_up() -> None:
+    c = GuiderController()
+    s0 = replace(c.initial_state(config()), mode=FIC, order_n=3)
+    s, _, _ = c.step(s0, packet(inbox=[order("G2", 4, "line", 1, 1, phi=1.0)]), config())
+    assert s.mode == LINE and s.phi == 1.0 and s.order_n == 4
+
+
+def test_old_order_is_ignored() -> None:
+    c = GuiderController()
+    s0 = replace(c.initial_state(config()), order_n=7)
+    s, _, _ = c.step(s0, packet(inbox=[order("G2", 5, "fic")]), config())
+    assert s.mode == STOP_S
+
+
+def test_E3G_stops_at_the_reference_point() -> None:
+    # The guider stands exactly at p1 of eq. (8): the leader 2r + eps to its left.
+    c = GuiderController()
+    s0 = replace(c.initial_state(config()), mode=LINE, target_row=1, gamma=0.0, phi=0.0,
+                 order_n=4)
+    lead = Neighbour("L", 0.25, math.pi / 2)
+    s, cmd, _ = c.step(s0, packet(neighbours=[lead]), config())
+    assert s.mode == STOP_S and s.row == 1 and (cmd.v, cmd.omega) == (0.0, 0.0)
+
+
+def test_lining_up_moves_while_far_from_the_reference_point() -> None:
+    c = GuiderController()
+    s0 = replace(c.initial_state(config()), mode=LINE, target_row=1, gamma=0.0,
+                 phi=math.pi / 2, order_n=4)
+    # leader ahead-left: the slot is 0.2 m ahead, 0.27 m left... guider is outside and behind
+    lead = Neighbour("L", math.hypot(0.2, 0.52), math.atan2(0.52, 0.2))
+    s, cmd, _ = c.step(s0, packet(neighbours=[lead]), config())
+    assert s.mode == LINE
+    assert cmd.v >= 0.0 and cmd.omega != 0.0
+
+
+def test_slot_relative_is_eq8_in_a_compass_frame() -> None:
+    # leader 1 m due north of the guider (heading east, bearing +90 deg)
+    sx, sy = slot_relative(1.0, math.pi / 2, 0.0, 0.0, 1, 0.25)
+    assert math.isclose(sx, 0.0, abs_tol=1e-12) and math.isclose(sy, 0.75)
+    # same geometry, guider heading north: bearing 0
+    sx2, sy2 = slot_relative(1.0, 0.0, math.pi / 2, 0.0, 1, 0.25)
+    assert math.isclose(sx, sx2, abs_tol=1e-12) and math.isclose(sy, sy2)
+
+
+def test_alg1_lost_contact_turns_towards_the_row_side() -> None:
+    g = gains(config())
+    free = (PARAMS.sensing_range,) * len(PARAMS.sensor_angles)
+    row1 = follow_in_contact(free, PARAMS.sensor_angles, +1, g, lost=0)
+    row2 = follow_in_contact(free, PARAMS.sensor_angles, -1, g, lost=0)
+    assert row1.v > 0 and row1.omega > 0  # counter-clockwise, 1st row
+    assert row2.v > 0 and row2.omega < 0  # clockwise, 2nd row
+    # nothing seen since the order: straight on (Alg. 1's last case)
+    straight = follow_in_contact(free, PARAMS.sensor_angles, +1, g, lost=-1)
+    assert straight.v > 0 and straight.omega == 0.0
+
+
+def _ring(**at: float) -> tuple[float, ...]:
+    out = []
+    for a in PARAMS.sensor_angles:
+        d = round(math.degrees(a))
+        out.append(at.get(f"a{d}".replace("-", "m"), PARAMS.sensing_range))
+    return tuple(out)
+
+
+def test_alg1_too_close_turns_away_in_range_turns_towards() -> None:
+    g = gains(config())
+    close = follow_in_contact(_ring(a90=0.01, a75=0.01, a105=0.01), PARAMS.sensor_angles, +1, g)
+    assert close.omega < 0  # row on the left too close: clockwise, away
+    inrange = follow_in_contact(_ring(a90=0.14, a75=0.14, a105=0.14), PARAMS.sensor_angles,
+                                +1, g)
+    assert inrange.omega > 0  # within s_max but beyond s_desired: towards
+
+
+def test_blocked_front_turns_in_place_away_from_the_boundary() -> None:
+    g = gains(config())
+    cmd = follow_in_contact(_ring(a0=0.02), PARAMS.sensor_angles, +1, g)
+    assert cmd.v == 0.0 and cmd.omega < 0
+
+
+def test_orders_for_others_are_relayed_once_per_retry_period() -> None:
+    c = GuiderController()
+    cfg = config()
+    s, _, out = c.step(c.initial_state(cfg), packet(0, inbox=[order("G9", 2, "fic", hop=1)]), cfg)
+    relayed = [p for p in out if p["kind"] == "order"]
+    assert len(relayed) == 1 and relayed[0]["hop"] == 2 and relayed[0]["to"] == "G9"
+    s, _, out = c.step(s, packet(1, inbox=[order("G9", 2, "fic", hop=1)]), cfg)
+    assert not [p for p in out if p["kind"] == "order"]
+    assert s.mode == STOP_S
+
+
+def test_orders_stop_at_the_hop_limit() -> None:
+    c = GuiderController()
+    cfg = config()
+    _, _, out = c.step(c.initial_state(cfg),
+                       packet(inbox=[order("G9", 2, "fic", hop=radio.MAX_HOPS)]), cfg)
+    assert not [p for p in out if p["kind"] == "order"]
+
+
+def test_step_is_deterministic() -> None:
+    c = GuiderController()
+    cfg = config()
+    pk = packet(inbox=[order("G2", 1, "fic")])
+    a = c.step(c.initial_state(cfg), pk, cfg)
+    b = c.step(c.initial_state(cfg), pk, cfg)
+    assert a == b

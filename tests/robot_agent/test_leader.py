@@ -1,0 +1,181 @@
+"""The leader's FSM: E1L, E2L, Algorithm 4's orders (E1G, E2G as the leader
+decides them), the VEDF rotation, and the exclusion of a dead guider."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+from robot_agent.controllers import radio
+from robot_agent.controllers.leader import MOVE, STOP_S, LeaderController, Traveller
+from robot_agent.interfaces import (
+    AgentConfig,
+    Message,
+    Neighbour,
+    Pose,
+    RobotParams,
+    SensePacket,
+    StaticMap,
+    TeamMember,
+)
+
+PARAMS = RobotParams(
+    radius=0.1, max_speed=0.25, max_turn_rate=2.5, max_accel=0.5, max_turn_accel=5.0,
+    sensing_range=0.15, sensor_angles=tuple(math.radians(a) for a in range(-165, 181, 15)),
+    neighbour_range=1.0, comm_range=0.6, margin=0.05,
+)
+TEAM = tuple(sorted(
+    [TeamMember("L", "leader", 0, 0), TeamMember("P", "pusher", 0, 0)]
+    + [TeamMember(f"G{i + 1}", "guider", 1, i) for i in range(3)]
+    + [TeamMember(f"G{i + 4}", "guider", 2, i) for i in range(3)],
+    key=lambda m: m.id,
+))
+MAP = StaticMap(size=(7.0, 2.0), obstacles=(), goal=(6.3, 1.0), goal_radius=0.4)
+BOX = ((2.45, 0.15), (3.45, 0.15), (3.45, 0.8), (2.45, 0.8))
+
+
+def config(smap: StaticMap = MAP) -> AgentConfig:
+    return AgentConfig(run="t", robot_id="L", role="leader", dt=0.05, robot=PARAMS,
+                       team=TEAM, object_radii=(0.14, 0.12), static_map=smap)
+
+
+HEADS = [Neighbour("G1", 0.25, -math.pi / 2), Neighbour("G4", 0.25, math.pi / 2)]
+PUSHER = Neighbour("P", 0.75, math.pi)
+
+
+def packet(tick: int = 0, neighbours=(), ranges=None, inbox=(), x: float = 2.3,
+           y: float = 1.0) -> SensePacket:
+    n = len(PARAMS.sensor_angles)
+    return SensePacket(tick=tick, time=tick * 0.05,
+                       ranges=ranges if ranges is not None else (PARAMS.sensing_range,) * n,
+                       neighbours=tuple(sorted(neighbours, key=lambda m: m.id)), heading=0.0,
+                       v=0.0, omega=0.0, inbox=tuple(inbox), pose=Pose(x, y, 0.0))
+
+
+def gossip(*entries: tuple[str, int, int, int]) -> Message:
+    return Message("G1", {"kind": "gs", "t": [[i, c, r, n, 0] for i, c, r, n in entries]})
+
+
+def all_stopped() -> Message:
+    return gossip(*[(f"G{i}", 0, 1 if i <= 3 else 2, -1) for i in range(1, 7)])
+
+
+def orders(out) -> list[dict]:
+    return [p for p in out if p["kind"] == "order"]
+
+
+def test_first_tick_plans_a_path_to_beyond_the_goal() -> None:
+    c = LeaderController()
+    s, _, out = c.step(c.initial_state(config()), packet(neighbours=HEADS), config())
+    assert s.path[0] == (2.3, 1.0) and s.path[-1][0] > 6.3
+    assert out[0]["kind"] == "leader" and {"gamma", "phi"} <= set(out[0])
+
+
+def test_E1L_both_sides_guarded_and_pusher_near_moves() -> None:
+    c = LeaderController()
+    s, cmd, _ = c.step(c.initial_state(config()), packet(neighbours=[*HEADS, PUSHER]), config())
+    assert s.mode == MOVE and cmd.v > 0
+
+
+def test_no_E1L_while_the_pusher_lags() -> None:
+    c = LeaderController()
+    s, cmd, _ = c.step(c.initial_state(config()), packet(neighbours=HEADS), config())
+    assert s.mode == STOP_S and cmd.v == 0.0
+
+
+def test_E2L_a_free_side_stops_and_alg4_orders_that_rows_tail() -> None:
+    c = LeaderController()
+    cfg = config()
+    s, _, _ = c.step(c.initial_state(cfg), packet(neighbours=[*HEADS, PUSHER]), cfg)
+    assert s.mode == MOVE
+    # the left head has fallen behind its slot: E2L, then Alg. 4 orders row 2's tail
+    behind = Neighbour("G4", math.hypot(0.3, 0.25), math.pi - math.atan2(0.25, 0.3))
+    s, cmd, out = c.step(s, packet(1, neighbours=[HEADS[0], behind, PUSHER],
+                                   inbox=[all_stopped()]), cfg)
+    assert s.mode == STOP_S and cmd.v == 0.0
+    o = orders(out)
+    assert len(o) == 1 and o[0]["to"] == "G6" and o[0]["cmd"] == "fic"
+    assert o[0]["row"] == 2 and o[0]["style"] == -1
+
+
+def test_no_orders_unless_all_guiders_stop() -> None:
+    c = LeaderController()
+    cfg = config()
+    s0 = c.initial_state(cfg)
+    busy = gossip(("G2", radio.CODES["following-in-contact"], 1, 0))
+    s, _, out = c.step(s0, packet(neighbours=[HEADS[0]], inbox=[busy]), cfg)
+    assert s.mode == STOP_S and not orders(out)
+
+
+def test_obstacle_on_a_side_guards_it_like_a_row() -> None:
+    # Nothing beside the leader on its right but a box seen at -60 deg (s_{-pi/3}).
+    c = LeaderController()
+    cfg = config(replace(MAP, obstacles=(BOX,)))
+    ranges = tuple(0.1 if round(math.degrees(a)) in (-60, -75, -90) else PARAMS.sensing_range
+                   for a in PARAMS.sensor_angles)
+    s, cmd, out = c.step(c.initial_state(cfg),
+                         packet(neighbours=[HEADS[1], PUSHER], ranges=ranges,
+                                inbox=[all_stopped()]), cfg)
+    assert s.mode == MOVE and not orders(out)
+
+
+def test_E2G_lining_up_is_ordered_near_the_reference_point() -> None:
+    c = LeaderController()
+    cfg = config()
+    s0 = c.initial_state(cfg)
+    s0, _, _ = c.step(s0, packet(neighbours=[HEADS[0]]), cfg)  # plan
+    trav = Traveller("G6", 2, -1, "fic", 5, 0.0, 0)
+    s0 = replace(s0, travellers=(trav,), next_n=6)
+    # G6 passes outside row 2, 0.2 m behind and 0.27 m outside p2
+    near = Neighbour("G6", math.hypot(0.2, 0.52), math.atan2(0.52, -0.2))
+    ack = gossip(("G6", radio.CODES["following-in-contact"], 2, 5))
+    s, _, out = c.step(s0, packet(1, neighbours=[HEADS[0], near], inbox=[ack]), cfg)
+    o = orders(out)
+    assert len(o) == 1 and o[0]["to"] == "G6" and o[0]["cmd"] == "line"
+    # arriving from outside the row, towards the leader: phi = gamma - pi/2 for row 2
+    assert math.isclose(o[0]["phi"], -math.pi / 2)
+
+
+def test_lined_up_traveller_becomes_the_head() -> None:
+    c = LeaderController()
+    cfg = config()
+    s0, _, _ = c.step(c.initial_state(cfg), packet(neighbours=[HEADS[0]]), cfg)
+    s0 = replace(s0, travellers=(Traveller("G6", 2, -1, "line", 7, 0.0, 0),), next_n=8)
+    done = gossip(("G6", radio.CODES["stop"], 2, 7))
+    at_p2 = Neighbour("G6", 0.25, math.pi / 2)
+    s, _, _ = c.step(s0, packet(1, neighbours=[HEADS[0], at_p2], inbox=[done]), cfg)
+    assert s.rows[1][0] == "G6" and not s.travellers
+
+
+def test_dead_guider_is_excluded_and_the_next_tail_ordered() -> None:
+    c = LeaderController()
+    cfg = config()
+    s = c.initial_state(cfg)
+    alive = [(f"G{i}", 0, 1 if i <= 3 else 2, -1) for i in range(1, 6)]  # G6 silent
+    out: list = []
+    for k in range(60):
+        s, _, out = c.step(s, packet(k, neighbours=[HEADS[0]], inbox=[gossip(*alive)]), cfg)
+    assert "G6" in s.dead and "G6" not in s.rows[1]
+    o = orders(out)
+    assert o and o[0]["to"] == "G5"
+
+
+def test_stranded_row_joins_the_other_rows_cycle() -> None:
+    # The box of paper-one-obstacle blocks row 1's outside lane: while the box
+    # guards the right side, the left slot is filled by row 1's tail, round row 2.
+    c = LeaderController()
+    cfg = config(replace(MAP, obstacles=(BOX,)))
+    ranges = tuple(0.1 if round(math.degrees(a)) in (-60, -75, -90) else PARAMS.sensing_range
+                   for a in PARAMS.sensor_angles)
+    s, _, out = c.step(c.initial_state(cfg),
+                       packet(neighbours=[HEADS[0]], ranges=ranges, inbox=[all_stopped()],
+                              x=2.56), cfg)
+    o = orders(out)
+    assert len(o) == 1 and o[0]["to"] == "G3" and o[0]["row"] == 2 and o[0]["style"] == -1
+
+
+def test_step_is_deterministic() -> None:
+    c = LeaderController()
+    cfg = config()
+    pk = packet(neighbours=[*HEADS, PUSHER])
+    assert c.step(c.initial_state(cfg), pk, cfg) == c.step(c.initial_state(cfg), pk, cfg)
