@@ -60,7 +60,8 @@ DEFAULTS: dict[str, tuple[float, str, str]] = {
     "lead_arrive_r": (0.3, "r", "choice: the leader has arrived within this of its final point"),
     "resync": (0.5, "advance", "choice: at E2L the leader creeps on while the other side's head "
                "would leave its slot within this fraction of a cycle's advance, so both rows "
-               "cycle together again (a row gap grows by at most 0.5 x advance = 0.13 m: still below any object)"),
+               "cycle together again (a row gap grows by at most 0.5 x advance = 0.13 m: "
+               "still below any object)"),
     "slot_free_r": (2.6, "r", "E1L/E2L: a slot counts as held by a robot while a guider's centre "
                     "is within 2r + eps + advance_extra of it (set in code from those)"),
     "side_sector_deg": (40.0, "deg", "E1L/E2L: side readings s_{+-pi/2} are the minimum over "

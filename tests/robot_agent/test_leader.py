@@ -4,7 +4,9 @@ decides them), the VEDF rotation, and the exclusion of a dead guider."""
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import replace
+from typing import Any
 
 from robot_agent.controllers import radio
 from robot_agent.controllers.leader import MOVE, STOP_S, LeaderController, Traveller
@@ -152,7 +154,7 @@ def test_dead_guider_is_excluded_and_the_next_tail_ordered() -> None:
     cfg = config()
     s = c.initial_state(cfg)
     alive = [(f"G{i}", 0, 1 if i <= 3 else 2, -1) for i in range(1, 6)]  # G6 silent
-    out: list = []
+    out: Sequence[Any] = []
     for k in range(60):
         s, _, out = c.step(s, packet(k, neighbours=[HEADS[0]], inbox=[gossip(*alive)]), cfg)
     assert "G6" in s.dead and "G6" not in s.rows[1]

@@ -1,0 +1,77 @@
+"""The pusher's FSM: E1P, E2P of Table I and the packed hold."""
+
+from __future__ import annotations
+
+import math
+
+from robot_agent.controllers.pusher import PUSHING, STOP_S, PusherController, chain_length
+from robot_agent.interfaces import AgentConfig, Neighbour, RobotParams, SensePacket, TeamMember
+
+PARAMS = RobotParams(
+    radius=0.1, max_speed=0.25, max_turn_rate=2.5, max_accel=0.5, max_turn_accel=5.0,
+    sensing_range=0.15, sensor_angles=tuple(math.radians(a) for a in range(-165, 181, 15)),
+    neighbour_range=1.0, comm_range=0.6, margin=0.05,
+)
+CFG = AgentConfig(run="t", robot_id="P", role="pusher", dt=0.05, robot=PARAMS,
+                  team=(TeamMember("P", "pusher", 0, 0),), object_radii=(0.14, 0.12))
+
+
+def ring(**at: float) -> tuple[float, ...]:
+    return tuple(at.get(f"a{round(math.degrees(a))}".replace("-", "m"), PARAMS.sensing_range)
+                 for a in PARAMS.sensor_angles)
+
+
+def packet(ranges, neighbours=()) -> SensePacket:
+    return SensePacket(tick=0, time=0.0, ranges=ranges, neighbours=tuple(neighbours),
+                       heading=0.0, v=0.0, omega=0.0, inbox=())
+
+
+FAR_LEADER = Neighbour("L", 0.95, 0.0)
+
+
+def test_E2P_guiders_on_both_sides_push() -> None:
+    c = PusherController()
+    s, cmd, out = c.step(c.initial_state(CFG), packet(ring(a90=0.05, am90=0.05), [FAR_LEADER]),
+                         CFG)
+    assert s.mode == PUSHING and cmd.v > 0 and out == ()
+
+
+def test_E2P_an_obstacle_replaces_a_row() -> None:
+    # a guider's range-and-bearing on the left, a box seen on the right
+    c = PusherController()
+    g = Neighbour("G9", 0.35, math.radians(45))
+    s, cmd, _ = c.step(c.initial_state(CFG), packet(ring(am90=0.1), [g, FAR_LEADER]), CFG)
+    assert s.mode == PUSHING and cmd.v > 0
+
+
+def test_E1P_a_free_side_stops() -> None:
+    c = PusherController()
+    s, cmd, _ = c.step(c.initial_state(CFG), packet(ring(a90=0.05), [FAR_LEADER]), CFG)
+    assert s.mode == STOP_S and (cmd.v, cmd.omega) == (0.0, 0.0)
+    s2, _, _ = c.step(s, packet(ring(), []), CFG)  # no guider near at all
+    assert s2.mode == STOP_S
+
+
+def test_E1P_from_pushing() -> None:
+    c = PusherController()
+    s, _, _ = c.step(c.initial_state(CFG), packet(ring(a90=0.05, am90=0.05), [FAR_LEADER]), CFG)
+    s, _, _ = c.step(s, packet(ring(am90=0.05), [FAR_LEADER]), CFG)
+    assert s.mode == STOP_S
+
+
+def test_packed_objects_hold_the_pusher() -> None:
+    c = PusherController()
+    near = Neighbour("L", chain_length(CFG) + 0.01, 0.0)
+    s, cmd, _ = c.step(c.initial_state(CFG), packet(ring(a90=0.05, am90=0.05), [near]), CFG)
+    assert s.mode == STOP_S and cmd.v == 0.0
+
+
+def test_alg3_turns_towards_the_freer_side() -> None:
+    c = PusherController()
+    # right wall farther than the left: clockwise (right), as Alg. 3's s_{-pi/2} >= s_max case
+    _, cmd, _ = c.step(c.initial_state(CFG), packet(ring(a90=0.02, am90=0.14), [FAR_LEADER]),
+                       CFG)
+    assert cmd.omega < 0
+    _, cmd, _ = c.step(c.initial_state(CFG), packet(ring(a90=0.14, am90=0.02), [FAR_LEADER]),
+                       CFG)
+    assert cmd.omega > 0
