@@ -19,6 +19,9 @@ Side readings (E1L/E2L). A side k is *guarded* when
   explains: an obstacle or a wall) is within s_max on a ray within
   30..130 deg of that side: the obstacle replaces the row (section IV).
 
+* the map says no guider fits in the slot (clearance below r +
+  ``lane_clear``): an obstacle just beyond the side rays' reach.
+
 E2L (moving -> stop): a side is not guarded. E1L (stop -> moving): both are,
 nobody is lining up, and (our guard, not in Table I) the pusher's
 range-and-bearing reading is within the object chain's length plus
@@ -319,6 +322,15 @@ class LeaderController:
             seg_h = math.atan2(path[seg + 1][1] - path[seg][1], path[seg + 1][0] - path[seg][0])
             gamma = seg_h
         guard, robot_in, rem, obst = side_guards(percept, th, gamma, config, g)
+        if config.static_map is not None:
+            # A slot the map says no guider fits in is the obstacle's: it guards
+            # that side even where it lies beyond the side rays' reach.
+            gl, ol = list(guard), list(obst)
+            for k in (0, 1):
+                sx, sy = slot_map(x, y, gamma, k + 1, 2 * g.r + g.eps)
+                if planner.clearance(config.static_map, sx, sy) < g.r + g.lane_clear:
+                    gl[k] = ol[k] = True
+            guard, obst = (gl[0], gl[1]), (ol[0], ol[1])
         mode = s.mode
         if mode == MOVE and (done or not (guard[0] and guard[1])):
             # E2L (or arrived). Resynchronise the rows: if the other side's head
