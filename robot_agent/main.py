@@ -22,6 +22,9 @@ from typing import Any
 from robot_agent.interfaces import AgentConfig, Controller
 from robot_agent.runtime import WATCHDOG_PERIODS
 
+#: Seconds the agent gives its Zenoh cleanup before it exits regardless.
+EXIT_GRACE = 3.0
+
 
 def load_controller(spec: str | None, config: AgentConfig) -> Controller[Any]:
     """The controller for this robot: the role's own, or ``module:Name`` / ``file.py:Name``."""
@@ -60,8 +63,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         f"(default {WATCHDOG_PERIODS})")
     p.add_argument("--config-timeout", type=float, default=30.0,
                    help="seconds to wait for the world server and its config (default 30)")
-    p.add_argument("--exit-with-parent", action="store_true",
-                   help="exit when the process that started this agent dies (the launcher sets it)")
+    p.add_argument("--exit-with-parent", type=int, metavar="PID",
+                   help="exit when this process is no longer the agent's parent (the launcher "
+                        "passes its own PID)")
     p.add_argument("-v", "--verbose", action="store_true")
     return p.parse_args(argv)
 
@@ -90,19 +94,28 @@ def main(argv: list[str] | None = None) -> int:
     except ZenohConfigError as exc:
         print(f"robot-agent: {exc}", file=sys.stderr)
         return 2
-    # A robot may boot before its world server (or gateway): keep trying.
+    # The launcher's PID comes on the command line: reading getppid() here could
+    # already see init if the launcher died while this interpreter started.
+    parent = args.exit_with_parent
+
+    def give_up() -> bool:
+        return stop.is_set() or (parent is not None and os.getppid() != parent)
+
+    # A robot may boot before its world server (or gateway): keep trying, unless
+    # told to stop or the launcher that started it is gone.
     deadline = time.monotonic() + args.config_timeout
     while True:
         try:
             session = zenoh.open(conf)
             break
         except zenoh.ZError as exc:
-            if time.monotonic() > deadline or stop.wait(0.5):
+            if time.monotonic() > deadline or give_up() or stop.wait(0.5):
                 print(f"robot-agent: cannot open a Zenoh session: {exc}", file=sys.stderr)
                 return 1
     try:
         try:
-            config = fetch_config(session, args.run, args.robot_id, args.config_timeout)
+            config = fetch_config(session, args.run, args.robot_id, args.config_timeout,
+                                  give_up)
         except (TimeoutError, RuntimeError) as exc:
             print(f"robot-agent: {exc}", file=sys.stderr)
             return 1
@@ -119,10 +132,19 @@ def main(argv: list[str] | None = None) -> int:
 
             # The watchdog loop ends when a signal sets `stop`.
             threading.Thread(target=stop_on_signal, daemon=True).start()
-            agent.spin(parent=os.getppid() if args.exit_with_parent else None)
+            agent.spin(parent=parent)
+            arm_exit_timer()
         return 0
     finally:
+        arm_exit_timer()
         session.close()
+
+
+def arm_exit_timer(seconds: float = EXIT_GRACE) -> None:
+    """Leave for sure: undeclaring on a session whose router died can block."""
+    timer = threading.Timer(seconds, os._exit, args=(0,))
+    timer.daemon = True
+    timer.start()
 
 
 if __name__ == "__main__":

@@ -16,7 +16,8 @@ import logging
 import os
 import signal
 import threading
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import msgpack
@@ -67,23 +68,22 @@ def make_config(
     return conf
 
 
-def fetch_config(session: zenoh.Session, run: str, robot_id: str, timeout: float) -> AgentConfig:
-    """Ask the world server for this robot's configuration, retrying until ``timeout``."""
-    deadline = threading.Event()
-    timer = threading.Timer(timeout, deadline.set)
-    timer.start()
-    try:
-        while not deadline.is_set():
-            for reply in session.get(keys.config_key(run, robot_id), timeout=1.0):
-                if reply.ok is not None:
-                    try:
-                        return decode_config(reply.ok.payload.to_bytes())
-                    except PacketError as exc:
-                        raise RuntimeError(f"world server sent a bad config: {exc}") from None
-            deadline.wait(0.1)
-    finally:
-        timer.cancel()
+def fetch_config(session: zenoh.Session, run: str, robot_id: str, timeout: float,
+                 give_up: Callable[[], bool] = lambda: False) -> AgentConfig:
+    """Ask the world server for this robot's configuration, retrying until ``timeout``
+    or until ``give_up()`` (a signal, a dead launcher)."""
     key = keys.config_key(run, robot_id)
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if give_up():
+            raise TimeoutError(f"gave up waiting for {key}")
+        for reply in session.get(key, timeout=1.0):
+            if reply.ok is not None:
+                try:
+                    return decode_config(reply.ok.payload.to_bytes())
+                except PacketError as exc:
+                    raise RuntimeError(f"world server sent a bad config: {exc}") from None
+        time.sleep(0.1)
     raise TimeoutError(f"no world server answered {key} in {timeout:.0f} s")
 
 
@@ -142,25 +142,35 @@ class ZenohAgent:
         or until process ``parent`` is no longer this process's parent."""
         period = self.runtime.config.dt
         while not self._stop.wait(period):
+            # Checked without the lock: a callback blocked in put() towards a dead
+            # router holds it, and the agent must still notice its launcher died.
             if parent is not None and os.getppid() != parent:
                 log.warning("%s: the launcher is gone; exiting", self.runtime.config.robot_id)
                 break
-            with self._lock:
+            if not self._lock.acquire(timeout=period):
+                continue
+            try:
                 out = self.runtime.watchdog()
                 if out is not None:
                     self._pub.put(out)
+            finally:
+                self._lock.release()
 
     def stop(self) -> None:
         self._stop.set()
 
     def close(self) -> None:
         self._stop.set()
-        with self._lock:
+        locked = self._lock.acquire(timeout=1.0)  # a blocked callback must not stall exit
+        try:
             for entity in (self._token, self._fault, self._sub, self._stats, self._pub):
                 try:
                     entity.undeclare()
                 except Exception as exc:  # already gone with the session
                     log.debug("undeclare: %s", exc)
+        finally:
+            if locked:
+                self._lock.release()
 
     def __enter__(self) -> ZenohAgent:
         return self
