@@ -190,6 +190,7 @@ class AgentProcesses:
             "--id",
             robot_id,
             "--exit-with-parent",
+            str(os.getpid()),
         ]
         for ep in endpoints:
             cmd += ["--connect", ep]
