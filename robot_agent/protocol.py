@@ -21,6 +21,7 @@ and log each kind once. Nothing here raises anything else on bad input.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -79,11 +80,24 @@ class ActPacket:
 _packer = msgpack.Packer(use_bin_type=True)
 
 
+#: Where a non-finite float could be in a msgpack packet: a float64 (0xcb) or
+#: float32 (0xca) whose exponent bits are all ones (NaN, +inf, -inf). A packet
+#: without a match holds no non-finite number anywhere, so the per-value walk
+#: (:func:`_payload_ok`) runs only on packets that match; a match inside other
+#: bytes is only a false alarm that costs the walk.
+_NONFINITE_CANDIDATE = re.compile(rb"\xcb[\x7f\xff][\xf0-\xff]|\xca[\x7f\xff][\x80-\xff]")
+
+
+def _no_ext(code: int, data: bytes) -> Any:
+    raise ValueError(f"msgpack extension type {code}")
+
+
 def _unpack(data: bytes) -> Mapping[str, Any]:
     if len(data) > MAX_PACKET:
         raise PacketError("malformed", f"packet of {len(data)} bytes exceeds {MAX_PACKET}")
     try:
-        obj = msgpack.unpackb(data, raw=False, strict_map_key=True, use_list=True)
+        obj = msgpack.unpackb(data, raw=False, strict_map_key=True, use_list=True,
+                              ext_hook=_no_ext)
     except Exception as exc:  # msgpack raises a zoo of types on garbage
         raise PacketError("malformed", f"not msgpack ({type(exc).__name__})") from None
     if not isinstance(obj, dict):
@@ -140,11 +154,12 @@ def _floats(seq: Any, name: str) -> tuple[float, ...]:
 
 
 def _payload_ok(p: Any) -> bool:
-    """True if p holds only str-keyed maps, lists, finite floats, ints, str, bool, None.
+    """True if every float anywhere in ``p`` is finite.
 
-    Iterative (no recursion to exhaust) and inlined: inboxes carry every
-    neighbour's payloads each tick, so this runs hundreds of times per tick.
-    Nesting depth is already bounded by the msgpack decoder.
+    Payloads may hold any plain msgpack value (maps, lists, str, bytes, ints,
+    floats, bools, nil); extension types are already refused by the decoder.
+    Iterative, and only run on packets where :data:`_NONFINITE_CANDIDATE`
+    matches, so a packet is judged the same whichever path it takes.
     """
     stack = [p]
     pop, push = stack.pop, stack.append
@@ -152,32 +167,18 @@ def _payload_ok(p: Any) -> bool:
         x = pop()
         t = type(x)
         if t is dict:
-            for k, v in x.items():
-                if type(k) is not str:
-                    return False
-                tv = type(v)
-                if tv is float:
-                    if v - v != 0.0:  # nan - nan and inf - inf are nan
-                        return False
-                elif tv is dict or tv is list:
-                    push(v)
-                elif not (tv is str or tv is int or tv is bool or v is None):
-                    return False
-        elif t is list:
-            for v in x:
-                tv = type(v)
-                if tv is float:
-                    if v - v != 0.0:
-                        return False
-                elif tv is dict or tv is list:
-                    push(v)
-                elif not (tv is str or tv is int or tv is bool or v is None):
-                    return False
-        elif t is float:
-            if x - x != 0.0:
+            x = x.values()
+        elif t is not list:
+            if t is float and x - x != 0.0:  # nan - nan and inf - inf are nan
                 return False
-        elif not (t is str or t is int or t is bool or x is None):
-            return False
+            continue
+        for v in x:
+            tv = type(v)
+            if tv is float:
+                if v - v != 0.0:
+                    return False
+            elif tv is dict or tv is list:
+                push(v)
     return True
 
 
@@ -202,6 +203,7 @@ def encode_sense(p: SensePacket) -> bytes:
 
 def decode_sense(data: bytes) -> SensePacket:
     obj = _unpack(data)
+    suspect = _NONFINITE_CANDIDATE.search(data) is not None
     tick = _tick(obj)
     time = _num(obj, "time")
     ranges = _floats(_field(obj, "ranges"), "ranges")
@@ -227,8 +229,8 @@ def decode_sense(data: bytes) -> SensePacket:
     for m in inbox_raw:
         if not (isinstance(m, list) and len(m) == 2 and type(m[0]) is str and type(m[1]) is dict):
             raise PacketError("malformed", "inbox entry is not [sender, payload]")
-        if not _payload_ok(m[1]):
-            raise PacketError("nonfinite", "inbox payload holds a non-finite or odd value")
+        if suspect and not _payload_ok(m[1]):
+            raise PacketError("nonfinite", "inbox payload holds a non-finite number")
         inbox.append(Message(m[0], m[1]))
     pose_raw = _field(obj, "pose")
     pose = None
@@ -283,8 +285,8 @@ def decode_act(
     outbox = _field(obj, "outbox")
     if not isinstance(outbox, list) or not all(type(p) is dict for p in outbox):
         raise PacketError("malformed", "outbox is not a list of maps")
-    if not _payload_ok(outbox):
-        raise PacketError("nonfinite", "outbox holds a non-finite or odd value")
+    if _NONFINITE_CANDIDATE.search(data) is not None and not _payload_ok(outbox):
+        raise PacketError("nonfinite", "outbox holds a non-finite number")
     state = _field(obj, "state")
     if type(state) is not str:
         raise PacketError("malformed", "state is not a string")

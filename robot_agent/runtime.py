@@ -127,16 +127,21 @@ class AgentRuntime:
             if st.overruns == 1 or st.overruns % 100 == 0:
                 log.warning("%s: step took %.1f ms, over the %.0f ms period (%d overruns)",
                             self.config.robot_id, elapsed * 1e3, self.config.dt * 1e3, st.overruns)
-        return encode_act(
-            ActPacket(
-                robot_id=self.config.robot_id,
-                tick=percept.tick,
-                v=float(cmd.v),
-                omega=float(cmd.omega),
-                outbox=tuple(outbox),
-                state=self.controller.state_name(state),
+        try:
+            return encode_act(
+                ActPacket(
+                    robot_id=self.config.robot_id,
+                    tick=percept.tick,
+                    v=float(cmd.v),
+                    omega=float(cmd.omega),
+                    outbox=tuple(outbox),
+                    state=self.controller.state_name(state),
+                )
             )
-        )
+        except (TypeError, ValueError, OverflowError):
+            log.exception("%s: controller's answer cannot be sent at tick %d; commanding stop",
+                          self.config.robot_id, percept.tick)
+            return encode_act(ActPacket(self.config.robot_id, percept.tick, 0.0, 0.0, (), "error"))
 
     def watchdog(self) -> bytes | None:
         """Call periodically. Returns a zero-velocity act packet once when the

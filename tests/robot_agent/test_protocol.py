@@ -84,7 +84,7 @@ def test_bad_sense_packets_are_refused_by_kind(data: bytes, kind: str) -> None:
         ({"omega": -math.inf}, "nonfinite"),
         ({"v": "fast"}, "malformed"),
         ({"id": 5}, "malformed"),
-        ({"outbox": [{"raw": b"\x00"}]}, "nonfinite"),  # bytes are no payload value
+        ({"outbox": [{"deep": [[[[[[[[[[{"x": [0.5, -math.inf]}]]]]]]]]]]}]}, "nonfinite"),
         ({"outbox": [1, 2]}, "malformed"),
         ({"state": None}, "malformed"),
     ],
@@ -109,3 +109,31 @@ def test_act_missing_field_and_unknown_id() -> None:
 def test_ints_are_accepted_as_numbers() -> None:
     p = decode_sense(msgpack.packb(sense_dict(ranges=[0, 1], heading=0)))
     assert p.ranges == (0.0, 1.0) and isinstance(p.heading, float)
+
+
+def test_extension_types_are_malformed_and_plain_values_are_payloads() -> None:
+    ext = msgpack.packb({**act_dict(), "outbox": [{"x": msgpack.ExtType(5, b"ab")}]})
+    with pytest.raises(PacketError) as err:
+        decode_act(ext)
+    assert err.value.kind == "malformed"
+    plain = decode_act(msgpack.packb(act_dict(outbox=[{"b": b"\x00\xcb\x7f\xf8", "n": None}])))
+    assert plain.outbox == ({"b": b"\x00\xcb\x7f\xf8", "n": None},)
+
+
+@pytest.mark.parametrize("bits", [0x7FF8000000000000, 0xFFF8000000000000, 0x7FF0000000000000,
+                                  0xFFF0000000000000, 0x7FF0000000000001, 0x7FFFFFFFFFFFFFFF])
+def test_every_non_finite_float64_pattern_is_caught_in_an_inbox(bits: int) -> None:
+    import struct
+
+    x = struct.unpack(">d", bits.to_bytes(8, "big"))[0]
+    data = msgpack.packb(sense_dict(inbox=[["G2", {"t": [["G1", 1, 2, [0.25, x]]]}]]))
+    with pytest.raises(PacketError) as err:
+        decode_sense(data)
+    assert err.value.kind == "nonfinite"
+
+
+def test_a_float32_nan_is_caught() -> None:
+    data = msgpack.packb(sense_dict(inbox=[["G2", {"x": math.nan}]]), use_single_float=True)
+    with pytest.raises(PacketError) as err:
+        decode_sense(data)
+    assert err.value.kind == "nonfinite"

@@ -107,3 +107,14 @@ def test_overruns_are_counted_with_the_injected_clock() -> None:
     rt = AgentRuntime(CONFIG, Slow(), clock=clock)
     rt.on_sense(sense(0))
     assert rt.stats.overruns == 1 and rt.stats.worst_step_s > 0.05
+
+
+def test_an_outbox_that_cannot_be_packed_commands_a_stop() -> None:
+    class Odd(Counter):
+        def step(self, state: int, percept: SensePacket, config: AgentConfig
+                 ) -> tuple[int, Command, Sequence[Payload]]:
+            return state + 1, Command(0.2, 0.0), ({"set": {1, 2}},)
+
+    rt = AgentRuntime(CONFIG, Odd())
+    act = decode_act(rt.on_sense(sense(0)) or b"")
+    assert (act.v, act.state) == (0.0, "error")
