@@ -40,6 +40,26 @@ def test_processes_lockstep_gives_the_inproc_trajectory_to_the_bit() -> None:
     assert proc["dropped_packets"] == {"malformed": 0, "stale": 0, "timeouts": 0}
     assert proc["trajectory_sha256"] == inproc["trajectory_sha256"] == again["trajectory_sha256"]
     assert proc["_returncode"] == 1 and proc["reason"] == "max_time"  # wandering never succeeds
+    for summary in (proc, inproc):
+        assert_summary_schema(summary)
+    assert (proc["mode"], proc["clock"], inproc["mode"]) == ("processes", "lockstep", "inproc")
+
+
+#: The summary of `swarm run --json`, as the backbone issue specifies it.
+SCHEMA = {"scenario": str, "success": bool, "reason": str, "mode": str, "clock": str,
+          "robots": int, "processes": int, "sim_time_s": float, "wall_time_s": float,
+          "ticks": int, "objects": list, "escaped": bool, "robot_obstacle_contacts": int,
+          "dropped_packets": dict, "trajectory_sha256": str, "record": (str, type(None))}
+
+
+def assert_summary_schema(summary: dict[str, object]) -> None:
+    for key, kind in SCHEMA.items():
+        assert isinstance(summary[key], kind), (key, summary[key])  # type: ignore[arg-type]
+    assert summary["robots"] == 16
+    for obj in summary["objects"]:  # type: ignore[attr-defined]
+        assert set(obj) == {"id", "distance_to_goal", "escaped"}
+    assert set(summary["dropped_packets"]) == {"malformed", "stale", "timeouts"}  # type: ignore[arg-type]
+    assert len(summary["trajectory_sha256"]) == 64  # type: ignore[arg-type]
 
 
 def test_a_kill_fault_really_kills_the_process_and_keeps_the_run_deterministic() -> None:
