@@ -42,7 +42,7 @@ def serve(
     """
     drops = DropCounter("world")
     link = ZenohLink(session, run, agent_configs(scenario, run), scenario.robot_ids(), drops)
-    state_pub = event_pub = None
+    state_pub = event_pub = listener = None
     try:
         if monitor:
             from world_server import monitor as mon
@@ -50,8 +50,14 @@ def serve(
             state_pub = session.declare_publisher(keys.state_key(run))
             event_pub = session.declare_publisher(keys.event_key(run))
 
+            watching = [False]
+            listener = state_pub.declare_matching_listener(
+                lambda status: watching.__setitem__(0, status.matching))
+
             def publish(frame: TickFrame) -> None:
-                state_pub.put(mon.encode_state(frame))  # type: ignore[union-attr]
+                # Encode and send only while someone listens (swarm replay, a monitor).
+                if watching[0]:
+                    state_pub.put(mon.encode_state(frame))  # type: ignore[union-attr]
 
             options.monitor = publish
         if on_ready:
@@ -71,7 +77,7 @@ def serve(
                                                                     "reason": summary["reason"]}))
         return summary
     finally:
-        for pub in (state_pub, event_pub):
-            if pub is not None:
-                pub.undeclare()
+        for entity in (listener, state_pub, event_pub):
+            if entity is not None:
+                entity.undeclare()
         link.close()
