@@ -231,27 +231,25 @@ def scene_geometry(
 ) -> SceneGeometry:
     """The scene a scenario text describes.
 
-    Uses the project's scenario loader when it is available and accepts the
-    text; otherwise reads the TOML itself with the documented defaults, so a
-    record stays drawable whatever became of the loader or the format.
+    Uses the project's scenario loader when it accepts the text; otherwise
+    (a record of an older version that today's validation refuses) reads the
+    TOML itself with the documented defaults, so a record stays drawable.
     """
     rows = _infer_rows(robot_ids, roles)
     try:
-        from world_server import scenario as sc
+        from world_server.scenario import load_scenario_text
 
-        loader = getattr(sc, "load_scenario_text", None)
-        if loader is not None:
-            s = loader(text, source)
-            return SceneGeometry(
-                size=(float(s.size[0]), float(s.size[1])),
-                goal=(float(s.goal[0]), float(s.goal[1])),
-                goal_radius=float(s.goal_radius),
-                obstacles=tuple(tuple((float(x), float(y)) for x, y in p) for p in s.obstacles),
-                robot_radius=float(s.robot.radius),
-                margin=float(s.robot.margin),
-                object_radii=tuple(float(o.radius) for o in s.objects),
-                rows={r.id: r.row for r in s.robots if r.role == "guider"} or rows,
-            )
+        s = load_scenario_text(text, source)
+        return SceneGeometry(
+            size=(float(s.size[0]), float(s.size[1])),
+            goal=(float(s.goal[0]), float(s.goal[1])),
+            goal_radius=float(s.goal_radius),
+            obstacles=tuple(tuple((float(x), float(y)) for x, y in p) for p in s.obstacles),
+            robot_radius=float(s.robot.radius),
+            margin=float(s.robot.margin),
+            object_radii=tuple(float(o.radius) for o in s.objects),
+            rows={r.id: r.row for r in s.robots if r.role == "guider"} or rows,
+        )
     except Exception as exc:  # a record must stay readable whatever the loader thinks
         log.debug("scenario loader refused the record's text (%s); reading TOML directly", exc)
     g = _geometry_from_toml(text)
