@@ -261,8 +261,7 @@ class Simulation:
                         commands[i, 0] = act.v
                         commands[i, 1] = act.omega
                         outboxes[i] = act.outbox
-                        if act.state != self.states[i]:
-                            self.states[i] = act.state
+                        self.states[i] = act.state
                 world.step(commands)
                 inboxes = world.deliver(outboxes)
                 rposes = world.robot_poses()
@@ -274,7 +273,7 @@ class Simulation:
                 if opt.sinks or opt.monitor:
                     frame = TickFrame(
                         tick=tick, time=world.time, robot_poses=rposes, object_poses=oposes,
-                        states=tuple(self.states), commands=world.applied_commands().copy(),
+                        states=tuple(self.states), commands=world.applied_commands(),
                         radio=tuple((self.ids[i], p) for i in range(n) for p in outboxes[i]),
                     )
                     for s in opt.sinks:
