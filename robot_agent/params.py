@@ -43,7 +43,18 @@ DEFAULTS: dict[str, tuple[float, str, str]] = {
     "fic_free_block_s": (0.9, "s_max", "choice: a reading this close on the free side's front "
                          "diagonal (30..75 deg) also turns the guider away: gaps narrower "
                          "than ~2r + s_max (the corridor's mouth) are closed to followers"),
+    "fic_horizon_s": (2.5, "s_max", "choice: the follower sees the robots that the "
+                      "range-and-bearing board reports as discs up to this far (surface to "
+                      "surface), so a row's gaps, a sparse ring's blind sectors and a dead "
+                      "body never break its contact"),
     "fic_turn_rate": (0.7, "max_turn_rate", "choice: turn rate of the away-from-boundary turn"),
+    "lane_tol_r": (0.8, "r", "choice: a lane waypoint counts as reached within this"),
+    "lane_look_s": (1.0, "s_max", "choice: a heading is free when nothing the ring sees lies "
+                    "in the robot's swept strip within this ahead"),
+    "lane_margin_r": (0.3, "r", "choice: lateral margin of that strip beyond r"),
+    "lane_contact": (3.0, "rad per s_max", "choice: bend of the lane heading per unit of "
+                     "(side - s_desired)/s_max (Alg. 1's contact law)"),
+    "lane_turn_gain": (3.0, "1/s", "choice: heading P gain of the lane follower"),
     # --- guider, lining-up (Alg. 2, eqs. (3)-(7)) ---------------------------------
     "line_speed": (0.9, "max_speed", "choice: cruise speed along the dipole field line"),
     "line_slow_dist_r": (1.5, "r", "choice: below this distance to the reference point the "
@@ -121,6 +132,12 @@ class Gains:
     fic_front_block: float
     fic_free_block: float
     fic_turn_rate: float
+    fic_horizon: float
+    lane_tol: float
+    lane_look: float
+    lane_margin: float
+    lane_contact: float
+    lane_turn_gain: float
     line_speed: float
     line_slow_dist: float
     line_c: float
@@ -186,6 +203,12 @@ def gains(config: AgentConfig) -> Gains:
         fic_front_block=t["fic_front_block_s"] * s,
         fic_free_block=t["fic_free_block_s"] * s,
         fic_turn_rate=t["fic_turn_rate"] * w,
+        fic_horizon=max(t["fic_horizon_s"] * s, s),
+        lane_tol=t["lane_tol_r"] * r,
+        lane_look=t["lane_look_s"] * s,
+        lane_margin=t["lane_margin_r"] * r,
+        lane_contact=t["lane_contact"],
+        lane_turn_gain=t["lane_turn_gain"],
         line_speed=t["line_speed"] * v,
         line_slow_dist=t["line_slow_dist_r"] * r,
         line_c=t["line_c"],

@@ -58,8 +58,15 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 from robot_agent.controllers import bangbang, radio, vedf
-from robot_agent.controllers._common import cached_gains, clamp, min_over, neighbour, sector
-from robot_agent.interfaces import AgentConfig, Command, Payload, SensePacket
+from robot_agent.controllers._common import (
+    cached_gains,
+    clamp,
+    min_over,
+    neighbour,
+    sector,
+    wrap,
+)
+from robot_agent.interfaces import AgentConfig, Command, Neighbour, Payload, SensePacket
 from robot_agent.params import Gains
 
 STOP_S = "stop"
@@ -98,10 +105,25 @@ class GuiderState:
     lost: int = -1
     """Ticks since the follower last saw anything (-1: not since the order;
     ``ALIGN``: still turning to the order's gamma)."""
+    lane: tuple[tuple[float, float], ...] = ()
+    """The lane of the last E1G order: waypoints, map-frame offsets from where
+    the guider stood when it got the order, m (empty: plain Alg. 1)."""
+    wp: int = 0
+    """Index of the lane waypoint being steered for."""
+    dx: float = 0.0
+    """Odometry: map-frame displacement since the order (compass and speed), m."""
+    dy: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
 class _Sectors:
+    """Index sets into the follower's synthetic ring (see :func:`_ring_angles`)."""
+
+    angles: tuple[float, ...]
+    cos: tuple[float, ...]
+    sin: tuple[float, ...]
+    n_real: int
+    """The first ``n_real`` entries are the physical rays, in sensor order."""
     side_l: tuple[int, ...]
     side_r: tuple[int, ...]
     diag_l: tuple[int, ...]
@@ -114,55 +136,218 @@ class _Sectors:
 
 _SECTORS: dict[tuple[float, ...], _Sectors] = {}
 
+#: Spacing of the virtual rays added to a sparse ring, rad.
+_GRID = math.radians(15.0)
+
+
+def _ring_angles(angles: Sequence[float]) -> tuple[float, ...]:
+    """The physical ray directions, then virtual ones filling every gap wider
+    than 15 deg (the e-puck's eight IR leave 50-70 deg gaps on its sides).
+
+    A virtual ray has no range reading of its own: it only sees the robots
+    that the range-and-bearing board reports (``_synthetic``)."""
+    out = [wrap(a) for a in angles]
+    k = int(round(2 * math.pi / _GRID))
+    for j in range(k):
+        a = wrap(-math.pi + (j + 1) * _GRID)
+        if all(abs(wrap(a - b)) > 0.5 * _GRID + 1e-9 for b in out[:len(angles)]):
+            out.append(a)
+    return tuple(out)
+
 
 def _sectors(angles: Sequence[float]) -> _Sectors:
     key = tuple(angles)
     s = _SECTORS.get(key)
     if s is None:
         d = math.radians
+        ring = _ring_angles(angles)
         s = _Sectors(
-            side_l=sector(angles, d(45), d(135)),
-            side_r=sector(angles, d(-135), d(-45)),
-            diag_l=sector(angles, d(20), d(60)),
-            diag_r=sector(angles, d(-60), d(-20)),
-            front=sector(angles, d(-30), d(30)),
-            free_l=sector(angles, d(30), d(75)),
-            free_r=sector(angles, d(-75), d(-30)),
+            angles=ring, cos=tuple(math.cos(a) for a in ring),
+            sin=tuple(math.sin(a) for a in ring), n_real=len(angles),
+            side_l=sector(ring, d(45), d(135)),
+            side_r=sector(ring, d(-135), d(-45)),
+            diag_l=sector(ring, d(20), d(60)),
+            diag_r=sector(ring, d(-60), d(-20)),
+            front=sector(ring, d(-30), d(30)),
+            free_l=sector(ring, d(30), d(75)),
+            free_r=sector(ring, d(-75), d(-30)),
         )
         _SECTORS[key] = s
     return s
 
 
+def _synthetic(ranges: Sequence[float], sec: _Sectors, nbrs: Sequence[Neighbour], r: float,
+               horizon: float, s_max: float) -> list[float]:
+    """The follower's ring: each ray's reading, lowered to where it would meet
+    the disc of a robot the range-and-bearing board reports, up to ``horizon``
+    (surface to surface). Robots are the formation the follower keeps in
+    contact with; this bridges the gaps between a row's robots, the blind
+    sectors of a sparse ring, and a dead guider's body, all of which made a
+    ray-only follower lose its row."""
+    n = len(sec.angles)
+    out = [horizon] * n
+    for i in range(sec.n_real):
+        v = ranges[i]
+        if v < s_max:  # s_max reads "nothing seen"
+            out[i] = v
+    cs, sn = sec.cos, sec.sin
+    rr = r * r
+    for nb in nbrs:
+        dist = nb.distance
+        if dist - 2 * r >= horizon:
+            continue
+        px, py = dist * math.cos(nb.bearing), dist * math.sin(nb.bearing)
+        for i in range(n):
+            t = px * cs[i] + py * sn[i]
+            if t <= 0.0:
+                continue
+            h = px * sn[i] - py * cs[i]
+            if h * h >= rr:
+                continue
+            hit = t - math.sqrt(rr - h * h) - r
+            if hit < out[i]:
+                out[i] = max(0.0, hit)
+    return out
+
+
 def follow_in_contact(ranges: Sequence[float], angles: Sequence[float], sigma: int,
-                      g: Gains, lost: int = 0, dt: float = 0.05) -> Command:
+                      g: Gains, lost: int = 0, dt: float = 0.05,
+                      nbrs: Sequence[Neighbour] = ()) -> Command:
     """Algorithm 1 (with the refinements of the module docstring) as a wheel command.
 
     ``lost``: ticks since anything was seen (-1: nothing yet since the order).
-    With no contact yet, or after an arc of 1.5 pi without finding any, the
-    guider goes straight (Alg. 1's last case) until it meets a boundary."""
+    ``nbrs``: the range-and-bearing readings (the robots the follower keeps
+    contact with, seen up to ``fic_horizon``). With nothing within the
+    horizon but a robot in range-and-bearing reach, the follower heads for a
+    tangent point of the nearest one, on its boundary side (re-acquiring the
+    formation); with nobody in reach, Alg. 1's arc, and after an arc of
+    1.5 pi without finding anything, straight on (Alg. 1's last case)."""
     sec = _sectors(angles)
     s_max = g.s_max
-    # ahead, or ahead on the free side: a narrow passage counts as closed
-    front = min_over(ranges, sec.front, s_max)
-    free_diag = min_over(ranges, sec.free_r if sigma > 0 else sec.free_l, s_max)
+    hz = g.fic_horizon
+    ring = _synthetic(ranges, sec, nbrs, g.r, hz, s_max)
+    front = min_over(ring, sec.front, hz)
+    free_diag = min_over(ring, sec.free_r if sigma > 0 else sec.free_l, hz)
     if sigma > 0:
-        side = min_over(ranges, sec.side_l, s_max)
-        diag = min_over(ranges, sec.diag_l, s_max)
+        side = min_over(ring, sec.side_l, hz)
+        diag = min_over(ring, sec.diag_l, hz)
     else:
-        side = min_over(ranges, sec.side_r, s_max)
-        diag = min_over(ranges, sec.diag_r, s_max)
+        side = min_over(ring, sec.side_r, hz)
+        diag = min_over(ring, sec.diag_r, hz)
     if front < g.fic_front_block or free_diag < g.fic_free_block:
         return Command(0.0, -sigma * g.fic_turn_rate)
-    near = min(side, diag * 0.8) if diag < s_max else side
-    if near >= s_max * 0.999:
+    near = min(side, diag * 0.8) if diag < hz else side
+    if near >= hz * 0.999:
+        best = None
+        for nb in nbrs:
+            if best is None or nb.distance < best.distance:
+                best = nb
+        if best is not None:
+            # head for the tangent point that puts the robot on the boundary side
+            off = math.asin(min(1.0, (2 * g.r + g.s_desired) / max(best.distance, 1e-9)))
+            aim = wrap(best.bearing - sigma * off)
+            w = clamp(2.0 * aim, -g.fic_turn_rate, g.fic_turn_rate)
+            return Command(g.fic_speed * max(0.0, math.cos(aim)), w)
         v = g.fic_lost_speed
         w = v / g.fic_lost_radius
         if lost < 0 or lost * dt * w > 1.5 * math.pi:
             return Command(g.fic_speed, 0.0)
         return Command(v, sigma * w)
+    if near > s_max:
+        # beyond the rays' reach, within the horizon: Alg. 1's arc towards the
+        # boundary, ended as soon as the boundary is within s_max again
+        v = g.fic_lost_speed
+        return Command(v, sigma * v / g.fic_lost_radius)
     w = sigma * clamp(g.fic_gain * (near - g.s_desired), -g.fic_turn_rate, g.fic_turn_rate)
     v = g.fic_speed * (1.0 - 0.5 * abs(w) / g.w_max)
     return Command(v, w)
+
+
+def _free(ring: Sequence[float], sec: _Sectors, a: float, r: float, margin: float,
+          look: float) -> bool:
+    """True if a disc of radius r moving along direction ``a`` (robot frame)
+    meets no ring hit within ``look`` of its surface, passing each one with
+    ``margin`` to spare."""
+    ca, sa = math.cos(a), math.sin(a)
+    for i, rho in enumerate(ring):
+        d = r + rho
+        px, py = d * sec.cos[i], d * sec.sin[i]
+        along = px * ca + py * sa
+        if along <= -0.3 * r or along > r + look:
+            continue
+        if abs(px * sa - py * ca) < r + margin:
+            return False
+    return True
+
+
+def follow_lane(ranges: Sequence[float], angles: Sequence[float], sigma: int, g: Gains,
+                lane: Sequence[tuple[float, float]], wp: int, dx: float, dy: float,
+                heading: float, nbrs: Sequence[Neighbour] = (), omega: float = 0.0
+                ) -> tuple[Command, int]:
+    """Following in contact along the lane the leader gave (see the module docstring).
+
+    (dx, dy): odometry displacement since the order; ``lane`` waypoints are
+    offsets from the same origin. Steers for waypoint ``wp`` (moving on once
+    within ``lane_tol`` or past it), bends the heading with Alg. 1's contact
+    law on the boundary side (``sigma``), and takes the free direction
+    nearest that heading when something stands in the way. Holds still at
+    the lane's end (the leader's lining-up order comes from there). Returns
+    the command and the waypoint index."""
+    sec = _sectors(angles)
+    n = len(lane)
+    while wp < n - 1:
+        ax, ay = lane[wp]
+        bx, by = lane[wp + 1]
+        ex, ey = bx - ax, by - ay
+        L2 = ex * ex + ey * ey
+        t = ((dx - ax) * ex + (dy - ay) * ey) / L2 if L2 > 1e-12 else 1.0
+        near = math.hypot(ax - dx, ay - dy)
+        if near < g.lane_tol or (t > 0.0 and near < 2.5 * g.lane_tol):
+            wp += 1
+        else:
+            break
+    tx, ty = lane[wp][0] - dx, lane[wp][1] - dy
+    dist = math.hypot(tx, ty)
+    if wp == n - 1 and dist < g.lane_tol:
+        return Command(0.0, 0.0), wp
+    hz = g.fic_horizon
+    ring = _synthetic(ranges, sec, nbrs, g.r, hz, g.s_max)
+    want = wrap(math.atan2(ty, tx) - heading)
+    if sigma > 0:
+        side = min(min_over(ring, sec.side_l, hz), 0.8 * min_over(ring, sec.diag_l, hz))
+    else:
+        side = min(min_over(ring, sec.side_r, hz), 0.8 * min_over(ring, sec.diag_r, hz))
+    if side < g.s_max:
+        # Alg. 1's contact law as a bend of the lane heading: away when nearer
+        # than s_desired, towards (gently) when beyond it
+        want = wrap(want + sigma * clamp(g.lane_contact * (side - g.s_desired) / g.s_max,
+                                         -0.8, 0.25))
+    look = min(dist, g.lane_look)
+    pick = None
+    if _free(ring, sec, want, g.r, g.lane_margin, look):
+        pick = want
+    else:
+        step = math.radians(10.0)
+        for j in range(1, 13):
+            for a in (want - sigma * j * step, want + sigma * j * step):
+                if _free(ring, sec, a, g.r, g.lane_margin, look):
+                    pick = a
+                    break
+            if pick is not None:
+                break
+    if pick is None:
+        return Command(0.0, -sigma * g.fic_turn_rate), wp
+    err = wrap(pick)
+    if abs(err) > 0.8 * math.pi:
+        # (nearly) behind: keep turning the way we already turn, else away from
+        # the boundary; a P law would flip sign at +-pi every tick
+        turn = omega if abs(omega) > 0.1 else -float(sigma)
+        w = math.copysign(g.fic_turn_rate, turn)
+    else:
+        w = clamp(g.lane_turn_gain * err, -g.fic_turn_rate, g.fic_turn_rate)
+    v = g.fic_speed * max(0.0, math.cos(err)) ** 2
+    v = min(v, max(0.3 * g.fic_speed, dist))
+    return Command(v, w), wp
 
 
 def slot_relative(d: float, b: float, heading: float, gamma: float, row: int,
@@ -222,14 +407,22 @@ class GuiderController:
                 continue
             cmd = o.get("cmd")
             if cmd == "fic":
+                raw_lane = o.get("lane") or []
+                lane = tuple((float(p[0]), float(p[1])) for p in raw_lane
+                             if isinstance(p, list) and len(p) == 2)
                 s = replace(s, mode=FIC, style=int(o["style"]), target_row=int(o["row"]),
                             gamma=float(o["gamma"]), phi=float(o["phi"]), order_n=n, ticks=0,
-                            lost=ALIGN)
+                            lost=-1 if lane else ALIGN, lane=lane, wp=0, dx=0.0, dy=0.0)
             elif cmd == "line":
                 s = replace(s, mode=LINE, target_row=int(o["row"]), gamma=float(o["gamma"]),
                             phi=float(o["phi"]), order_n=n, ticks=0)
         angles = config.robot.sensor_angles
         cmd_out = Command(0.0, 0.0)
+        if s.mode != STOP_S:
+            # odometry: the lane is in offsets from where the order found us
+            step_len = percept.v * config.dt
+            s = replace(s, dx=s.dx + step_len * math.cos(percept.heading),
+                        dy=s.dy + step_len * math.sin(percept.heading))
         aligning = s.mode == FIC and s.lost == ALIGN
         if aligning:
             err = math.remainder(s.gamma - percept.heading, 2 * math.pi)
@@ -242,7 +435,8 @@ class GuiderController:
         if s.mode == LINE:
             lead = neighbour(percept.neighbours, "L")
             if lead is None:
-                cmd_out = follow_in_contact(percept.ranges, angles, s.style, g, s.lost, config.dt)
+                cmd_out = follow_in_contact(percept.ranges, angles, s.style, g, s.lost, config.dt,
+                                           percept.neighbours)
             else:
                 off = 2 * g.r + g.eps
                 sx, sy = slot_relative(lead.distance, lead.bearing, percept.heading, s.gamma,
@@ -258,8 +452,14 @@ class GuiderController:
         elif aligning:
             err = math.remainder(s.gamma - percept.heading, 2 * math.pi)
             cmd_out = Command(0.0, clamp(3.0 * err, -g.fic_turn_rate, g.fic_turn_rate))
+        elif s.mode == FIC and s.lane:
+            cmd_out, wp = follow_lane(percept.ranges, angles, s.style, g, s.lane, s.wp, s.dx,
+                                      s.dy, percept.heading, percept.neighbours, percept.omega)
+            if wp != s.wp:
+                s = replace(s, wp=wp)
         elif s.mode == FIC:
-            cmd_out = follow_in_contact(percept.ranges, angles, s.style, g, s.lost, config.dt)
+            cmd_out = follow_in_contact(percept.ranges, angles, s.style, g, s.lost, config.dt,
+                                           percept.neighbours)
         own: radio.Entry = (me, radio.CODES[s.mode], s.row, s.order_n, 0)
         table = radio.merge_gossip(s.gossip, percept.inbox, own, g.dead_ticks)
         s = replace(s, relayed=relayed, gossip=table, ticks=s.ticks + 1)

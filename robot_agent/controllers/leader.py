@@ -96,6 +96,8 @@ class Traveller:
     phi: float
     since: int
     """Tick of the first order."""
+    lane: tuple[Point, ...] = ()
+    """The E1G order's lane (offsets from the guider's estimated position)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -353,15 +355,25 @@ class LeaderController:
             all_stop = all(a[1] == radio.CODES["stop"] for a in alive_guiders)
             if not travellers and all_stop:
                 busy: set[str] = set()
+                lanes: set[int] = set()
+                push = None
+                for nb in percept.neighbours:
+                    if nb.id == "P":
+                        push = (x + nb.distance * math.cos(th + nb.bearing),
+                                y + nb.distance * math.sin(th + nb.bearing))
                 for k in (0, 1):
                     if guard[k]:
                         continue
-                    pick = self._pick(rows, est, k + 1, x, y, gamma, smap, g, busy)
+                    pick = self._pick(rows, est, k + 1, x, y, gamma, smap, g, busy, lanes, push)
                     if pick is None:
                         continue
-                    gid, style = pick
+                    gid, style, lane = pick
                     busy.add(gid)
-                    travellers.append(Traveller(gid, k + 1, style, "fic", next_n, phis[k], tick))
+                    lanes.add(style)
+                    if style != (1 if k == 0 else -1):
+                        lanes.add(0)
+                    travellers.append(Traveller(gid, k + 1, style, "fic", next_n, phis[k], tick,
+                                                lane))
                     next_n += 1
             # lining-up orders for moving guiders near their reference point
             nbrs = {n.id: n for n in percept.neighbours}
@@ -391,7 +403,8 @@ class LeaderController:
             e = radio.entry(table, t.id)
             if e is not None and e[3] >= t.n:
                 continue
-            orders.append(radio.order(t.id, t.n, t.phase, t.row, t.style, gamma, t.phi))
+            orders.append(radio.order(t.id, t.n, t.phase, t.row, t.style, gamma, t.phi,
+                                      t.lane if t.phase == "fic" else ()))
         new = replace(
             s, mode=mode, seg=seg, done=done, gamma=gamma, rows=rows,
             est=tuple(sorted((i, p[0], p[1]) for i, p in est.items())),
@@ -434,78 +447,133 @@ class LeaderController:
         vv = min(g.lead_speed, vmax) * max(0.0, math.cos(err))
         return Command(vv, w)
 
+    def _lane(self, rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
+              gid: str, style: int, row: int, x: float, y: float, gamma: float,
+              push: Point | None, g: Gains) -> tuple[Point, ...]:
+        """The route for ``gid`` to row ``row``'s slot along lane ``style``, on the model.
+
+        Lane row j (1 for style +1, 2 for -1). A guider of row j steps out
+        sideways and runs along row j's outside; one of the other row first
+        backs out behind the formation (behind both tails and the pusher) and
+        crosses to row j's outside. At the head it ends beside the slot,
+        outside (its own row: lining-up comes in from outside), or goes round
+        the leader's front and ends ahead of the other row's slot. Offsets
+        from ``est[gid]``, map frame."""
+        if gid not in est:
+            return ()
+        j = 1 if style > 0 else 2
+        sj = _row_sign(j)
+        off = 2 * g.r + g.eps
+        width = 2 * g.r + g.s_desired
+        ux, uy = math.cos(gamma), math.sin(gamma)
+        nx, ny = -uy, ux
+
+        def pt(a: float, lat: float) -> Point:
+            return (x + a * ux + lat * nx, y + a * uy + lat * ny)
+
+        def along(p: Point) -> float:
+            return (p[0] - x) * ux + (p[1] - y) * uy
+
+        def lateral(p: Point) -> float:
+            return (p[0] - x) * nx + (p[1] - y) * ny
+
+        p0 = est[gid]
+        pts: list[Point] = []
+        if gid in rows[j - 1]:
+            pts.extend(_outside_lane(rows, est, j, width, gid, gamma))
+        else:
+            backs = [along(est[i]) for k in (0, 1) for i in rows[k][-1:] if i in est]
+            backs.append(along(p0))
+            if push is not None:
+                backs.append(along(push))
+            a_cross = min(backs) - width
+            pts.append(pt(a_cross, lateral(p0)))
+            pts.append(pt(a_cross, sj * (off + width)))
+            pts.extend(_outside_lane(rows, est, j, width, None, gamma))
+        if row == j:
+            pts.append(pt(0.0, sj * (off + width)))
+        else:
+            fr = 2 * g.r + g.s_desired + g.r
+            pts.append(pt(fr, sj * (off + width)))
+            pts.append(pt(fr, 0.0))
+            # ahead of the slot, within the lining-up order's reach
+            pts.append(pt(2 * g.r + g.s_desired, -sj * off))
+        return tuple((px - p0[0], py - p0[1]) for px, py in pts)
+
     def _pick(self, rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
               row: int, x: float, y: float, gamma: float, smap: StaticMap | None, g: Gains,
-              busy: set[str]) -> tuple[str, int] | None:
-        """Which guider fills row ``row``'s slot, and which way round (its style)."""
+              busy: set[str], lanes: set[int] | None = None,
+              push: Point | None = None) -> tuple[str, int, tuple[Point, ...]] | None:
+        """Which guider fills row ``row``'s slot, which way round (its style), and its lane.
+
+        The candidates of :meth:`_candidates`, in order, the first whose whole
+        lane (:meth:`_lane`) keeps r + ``lane_clear`` from every obstacle and
+        wall on the map. ``lanes``: styles already given to a traveller this
+        cycle. A style is a lane (+1: along row 1's outside, -1: row 2's), and
+        two followers in one lane meet head to tail and push each other off
+        it, so a pick that would share one is refused (the side waits for the
+        next cycle)."""
+        used = lanes or set()
+        need = g.r + g.lane_clear
+        seen: set[tuple[str, int]] = set()
+        for gid, style in self._candidates(rows, est, row, x, y, gamma, smap, g, busy):
+            if style in used or (gid, style) in seen or gid not in est:
+                continue
+            crosses = style != (1 if row == 1 else -1)
+            if crosses and 0 in used:
+                continue  # one crossing of the leader's front at a time
+            seen.add((gid, style))
+            lane = self._lane(rows, est, gid, style, row, x, y, gamma, push, g)
+            if smap is not None:
+                p0 = est[gid]
+                pts = [p0, *((p0[0] + a, p0[1] + b) for a, b in lane)]
+                if not _lane_clear(smap, pts, need, 0.5 * g.r):
+                    continue
+            return gid, style, lane
+        return None
+
+    def _candidates(self, rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
+                    row: int, x: float, y: float, gamma: float, smap: StaticMap | None,
+                    g: Gains, busy: set[str]) -> list[tuple[str, int]]:
+        """(guider, style) candidates for row ``row``'s slot, most wanted first."""
         own_style = 1 if row == 1 else -1
         other = 2 if row == 1 else 1
         off = 2 * g.r + g.eps
-        slot = slot_map(x, y, gamma, row, off)
-        front = (x + (2 * g.r + g.s_desired + g.r) * math.cos(gamma),
-                 y + (2 * g.r + g.s_desired + g.r) * math.sin(gamma))
         width = 2 * g.r + g.s_desired
         need = g.r + g.lane_clear
         step = 0.5 * g.r
+        out: list[tuple[str, int]] = []
 
         def tail(k: int) -> str | None:
             ids = [i for i in rows[k - 1] if i not in busy]
             return ids[-1] if ids else None
 
-        def own_route(gid: str, k: int) -> bool:
-            if smap is None:
-                return True
-            lane = _outside_lane(rows, est, k, width, gid, gamma)
-            return _lane_clear(smap, [*lane, slot] if k == row else [*lane, front, slot],
-                               need, step)
-
-        def cross_route(gid: str, via: int) -> bool:
-            if smap is None:
-                return True
-            lane = _outside_lane(rows, est, via, width, None, gamma)
-            return _lane_clear(smap, [*lane, front, slot] if via != row else [*lane, slot],
-                               need, step)
-
         # A stranded tail of the other row (its own lane blocked by an obstacle)
-        # that can come round this row's outside joins this row now, while it
+        # joins this row now, round the back and this row's outside, while it
         # is still within radio reach (the paper's e-puck run: "the leader
         # ordered the guider robot to locate in the second row").
         t2 = tail(other)
         if t2 is not None and smap is not None:
             other_slot = slot_map(x, y, gamma, other, off)
             lane2 = _outside_lane(rows, est, other, width, t2, gamma)
-            if not _lane_clear(smap, [*lane2, other_slot], need, step) \
-                    and cross_route(t2, row):
-                return t2, own_style
+            if not _lane_clear(smap, [*lane2, other_slot], need, step):
+                out.append((t2, own_style))
         mine = [i for i in rows[row - 1] if i not in busy]
         theirs = [i for i in rows[other - 1] if i not in busy]
         t = mine[-1] if len(mine) >= 2 else None  # never the row's head itself
         t2 = theirs[-1] if len(theirs) >= 3 else None
-
-        def from_other() -> tuple[str, int] | None:
-            if t2 is not None and own_route(t2, other):
-                return t2, -own_style
-            return None
-
         # Re-symmetrise (section IV): a row shorter by two or more takes the
         # other row's tail, round the other row's outside and the leader's front.
-        if len(theirs) - len(mine) >= 2:
-            pick = from_other()
-            if pick is not None:
-                return pick
+        if t2 is not None and len(theirs) - len(mine) >= 2:
+            out.append((t2, -own_style))
         if t is not None:
-            if own_route(t, row):
-                return t, own_style
-            if cross_route(t, other):
-                return t, -own_style
-        pick = from_other()
-        if pick is not None:
-            return pick
-        if t is not None:
-            return t, own_style
+            out.append((t, own_style))
+            out.append((t, -own_style))
+        if t2 is not None:
+            out.append((t2, -own_style))
         if mine:
-            return mine[-1], own_style
-        return None
+            out.append((mine[-1], own_style))
+        return out
 
     def _choose_phi(self, smap: StaticMap | None, sx: float, sy: float, px: float, py: float,
                     gamma: float, row: int, g: Gains) -> float:

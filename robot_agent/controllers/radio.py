@@ -13,7 +13,7 @@ Payloads (msgpack-able dicts, finite numbers only, kept small):
     rotation of the row currently being lined up (row 2's when none).
 
 ``{"kind": "order", "to": id, "n": int, "cmd": "fic"|"line", "row": 1|2,
-"style": +1|-1, "gamma": float, "phi": float, "hop": int}``
+"style": +1|-1, "gamma": float, "phi": float, "hop": int, "lane": [[dx, dy], ...]}``
     An order of the leader (Alg. 4). ``n`` numbers orders uniquely and
     increasingly; ``row`` is the row (slot) the guider will join; ``style``
     the side it keeps its boundary on while following in contact (+1: left,
@@ -21,8 +21,10 @@ Payloads (msgpack-able dicts, finite numbers only, kept small):
     Alg. 1; -1: right, the 2nd-row rule). ``gamma``/``phi`` are map-frame
     angles: the receiver needs nothing but its compass and its
     range-and-bearing reading of ``L`` to build the reference point and the
-    field. The leader repeats an order every tick until the guider's gossip
-    acknowledges it; every other guider relays each order it hears, once per
+    field. ``lane`` (optional, ``fic`` only): the route the leader planned on
+    its model of the formation, as waypoints in map-frame offsets from where
+    the receiver stands (it follows them by compass and odometry). The leader
+    repeats an order every tick until the guider's gossip acknowledges it; every other guider relays each order it hears, once per
     ``retry`` ticks and up to :data:`MAX_HOPS` hops.
 
 ``{"kind": "gs", "t": [[id, code, row, n, age], ...]}``
@@ -94,10 +96,14 @@ def entry(table: Table, robot_id: str) -> Entry | None:
 
 
 def order(to: str, n: int, cmd: str, row: int, style: int, gamma: float,
-          phi: float) -> dict[str, Any]:
-    """An order payload as the leader sends it (hop 0)."""
-    return {"kind": "order", "to": to, "n": n, "cmd": cmd, "row": row, "style": style,
-            "gamma": float(gamma), "phi": float(phi), "hop": 0}
+          phi: float, lane: Sequence[tuple[float, float]] = ()) -> dict[str, Any]:
+    """An order payload as the leader sends it (hop 0). ``lane`` (E1G only):
+    waypoints as map-frame offsets from the receiver's position, m."""
+    p: dict[str, Any] = {"kind": "order", "to": to, "n": n, "cmd": cmd, "row": row,
+                         "style": style, "gamma": float(gamma), "phi": float(phi), "hop": 0}
+    if lane:
+        p["lane"] = [[round(float(a), 4), round(float(b), 4)] for a, b in lane]
+    return p
 
 
 def relay_orders(
