@@ -346,7 +346,8 @@ def follow_lane(ranges: Sequence[float], angles: Sequence[float], sigma: int, g:
     else:
         w = clamp(g.lane_turn_gain * err, -g.fic_turn_rate, g.fic_turn_rate)
     v = g.fic_speed * max(0.0, math.cos(err)) ** 2
-    v = min(v, max(0.3 * g.fic_speed, dist))
+    if wp == n - 1:
+        v = min(v, max(0.3 * g.fic_speed, 2.0 * dist))  # brake into the lane's end
     return Command(v, w), wp
 
 

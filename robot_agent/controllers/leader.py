@@ -122,6 +122,8 @@ class LeaderState:
     phis: tuple[float, float]
     """Last VEDF rotation per row, map frame."""
     ticks: int
+    push_last: tuple[float, float] | None = None
+    """Where the pusher was last seen (range and bearing), map frame."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -342,9 +344,15 @@ class LeaderController:
             if done or not (guard[0] or guard[1]) or not robot_in[k] \
                     or rem[k] > g.resync * g.advance or obst[k]:
                 mode = STOP_S
-        elif mode == STOP_S and not done and guard[0] and guard[1] \
+        push_last = s.push_last
+        for nb in percept.neighbours:
+            if nb.id == "P":
+                push_last = (x + nb.distance * math.cos(th + nb.bearing),
+                             y + nb.distance * math.sin(th + nb.bearing))
+        if mode == STOP_S and not done and guard[0] and guard[1] \
                 and not any(t.phase == "line" for t in travellers) \
-                and self._pusher_near(percept, config, g):
+                and (self._pusher_near(percept, config, g)
+                     or self._pusher_unflanked(rows, est, push_last, x, y, gamma, config, g)):
             mode = MOVE  # E1L
         # --- Algorithm 4 (orders), only in stop
         next_n = s.next_n
@@ -410,6 +418,7 @@ class LeaderController:
             est=tuple(sorted((i, p[0], p[1]) for i, p in est.items())),
             travellers=tuple(travellers), gossip=table, dead=dead_t, next_n=next_n,
             phis=(phis[0], phis[1]), ticks=s.ticks + 1 if mode == s.mode else 0,
+            push_last=push_last,
         )
         out.append(self._beacon(new))
         out.extend(orders)
@@ -423,6 +432,38 @@ class LeaderController:
         for n in percept.neighbours:
             if n.id == "P":
                 return n.distance <= chain + g.lead_wait
+        return False
+
+    @staticmethod
+    def _pusher_unflanked(rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
+                          push: Point | None, x: float, y: float, gamma: float,
+                          config: AgentConfig, g: Gains) -> bool:
+        """The model says the pusher cannot push: on one of its sides no guider of
+        that row stands within ``push_flank`` and the map has no obstacle there.
+
+        Then waiting for it (E1L's pusher guard) would wait for ever: a row that
+        ends ahead of the pusher only grows back towards it by the cycles at the
+        front. The leader then goes on cycling, up to the object chain plus a
+        full row's length ahead of the pusher (it never runs away further)."""
+        if push is None:
+            return False
+        chain = 2 * g.r + sum(2 * o for o in config.object_radii)
+        n_row = max(len(rows[0]), len(rows[1]), 1)
+        reach = chain + g.lead_wait + n_row * (2 * g.r + g.eps)
+        if math.hypot(x - push[0], y - push[1]) > reach:
+            return False
+        off = 2 * g.r + g.eps
+        for k in (0, 1):
+            sk = _row_sign(k + 1)
+            fx = push[0] + sk * off * -math.sin(gamma)
+            fy = push[1] + sk * off * math.cos(gamma)
+            if any(math.hypot(est[i][0] - fx, est[i][1] - fy) < g.push_flank - off
+                   for i in rows[k] if i in est):
+                continue
+            smap = config.static_map
+            if smap is not None and planner.clearance(smap, fx, fy) < g.r + g.s_max:
+                continue
+            return True
         return False
 
     def _beacon(self, s: LeaderState) -> Payload:

@@ -23,8 +23,9 @@ Payloads (msgpack-able dicts, finite numbers only, kept small):
     range-and-bearing reading of ``L`` to build the reference point and the
     field. ``lane`` (optional, ``fic`` only): the route the leader planned on
     its model of the formation, as waypoints in map-frame offsets from where
-    the receiver stands (it follows them by compass and odometry). The leader
-    repeats an order every tick until the guider's gossip acknowledges it; every other guider relays each order it hears, once per
+    the receiver stands (it follows them by compass and odometry). The
+    leader repeats an order every tick until the guider's gossip
+    acknowledges it; every other guider relays each order it hears, once per
     ``retry`` ticks and up to :data:`MAX_HOPS` hops.
 
 ``{"kind": "gs", "t": [[id, code, row, n, age], ...]}``
