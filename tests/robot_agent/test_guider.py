@@ -183,3 +183,51 @@ def test_step_is_deterministic() -> None:
     a = c.step(c.initial_state(cfg), pk, cfg)
     b = c.step(c.initial_state(cfg), pk, cfg)
     assert a == b
+
+
+def test_lane_follower_steers_for_its_waypoint_and_holds_at_the_end() -> None:
+    from robot_agent.controllers.guider import follow_lane
+
+    g = gains(config())
+    free = (PARAMS.sensing_range,) * len(PARAMS.sensor_angles)
+    lane = ((0.0, -0.3), (1.0, -0.3))
+    cmd, wp = follow_lane(free, PARAMS.sensor_angles, +1, g, lane, 0, 0.0, 0.0, 0.0)
+    assert wp == 0 and cmd.omega < 0  # waypoint on the right: clockwise
+    # past the first waypoint it moves on; at the last one it holds still
+    cmd, wp = follow_lane(free, PARAMS.sensor_angles, +1, g, lane, 0, 0.05, -0.3, 0.0)
+    assert wp == 1 and cmd.v > 0
+    cmd, wp = follow_lane(free, PARAMS.sensor_angles, +1, g, lane, 1, 0.98, -0.3, 0.0)
+    assert (cmd.v, cmd.omega) == (0.0, 0.0)
+
+
+def test_lane_follower_goes_round_a_body_in_its_way() -> None:
+    from robot_agent.controllers.guider import follow_lane
+
+    g = gains(config())
+    free = (PARAMS.sensing_range,) * len(PARAMS.sensor_angles)
+    lane = ((2.0, 0.0),)
+    body = Neighbour("G9", 0.25, 0.0)  # dead ahead, 5 cm surface to surface
+    cmd, _ = follow_lane(free, PARAMS.sensor_angles, -1, g, lane, 0, 0.0, 0.0, 0.0, (body,))
+    assert cmd.omega > 0  # boundary on the right: it turns left, outwards, round the body
+
+
+def test_virtual_ring_sees_range_and_bearing_robots_beyond_the_rays() -> None:
+    from robot_agent.controllers.guider import _sectors, _synthetic
+
+    g = gains(config())
+    sec = _sectors(PARAMS.sensor_angles)
+    free = (PARAMS.sensing_range,) * len(PARAMS.sensor_angles)
+    ring = _synthetic(free, sec, (Neighbour("G1", 0.45, math.pi / 2),), g.r, g.fic_horizon,
+                      g.s_max)
+    left = sec.angles.index(min(sec.angles, key=lambda a: abs(a - math.pi / 2)))
+    assert math.isclose(ring[left], 0.25, abs_tol=1e-9)  # 0.45 - 2r, beyond s_max
+    assert min(ring[i] for i in sec.side_r) == g.fic_horizon
+
+
+def test_sparse_ring_gets_virtual_rays() -> None:
+    from robot_agent.controllers.guider import _sectors
+
+    epuck = tuple(math.radians(a) for a in (-10, -40, -90, -160, 160, 90, 40, 10))
+    sec = _sectors(epuck)
+    assert sec.n_real == 8 and len(sec.angles) > 16
+    assert sec.side_l and sec.side_r

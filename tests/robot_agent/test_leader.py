@@ -181,3 +181,29 @@ def test_step_is_deterministic() -> None:
     cfg = config()
     pk = packet(neighbours=[*HEADS, PUSHER])
     assert c.step(c.initial_state(cfg), pk, cfg) == c.step(c.initial_state(cfg), pk, cfg)
+
+
+def test_lane_of_own_row_runs_outside_it_and_ends_beside_the_slot() -> None:
+    from robot_agent.controllers.leader import LeaderController
+    from robot_agent.params import gains as _gains
+
+    g = _gains(_cfg_for_lane())
+    rows = (("G1", "G2"), ("G3", "G4"))
+    est = {"G1": (0.0, -0.25), "G2": (-0.25, -0.25), "G3": (0.0, 0.25), "G4": (-0.25, 0.25)}
+    lane = LeaderController()._lane(rows, est, "G2", +1, 1, 0.25, 0.0, 0.0, None, g)
+    pts = [(est["G2"][0] + a, est["G2"][1] + b) for a, b in lane]
+    assert all(py < -0.25 - 0.2 for _, py in pts)  # outside row 1 (its right)
+    assert math.isclose(pts[-1][0], 0.25) and pts[-1][0] > pts[0][0]
+
+
+def _cfg_for_lane():
+    import math as _m
+
+    from robot_agent.interfaces import AgentConfig, RobotParams, TeamMember
+
+    p = RobotParams(radius=0.1, max_speed=0.25, max_turn_rate=2.5, max_accel=0.5,
+                    max_turn_accel=5.0, sensing_range=0.15,
+                    sensor_angles=tuple(_m.radians(a) for a in range(-165, 181, 15)),
+                    neighbour_range=1.0, comm_range=0.6, margin=0.05)
+    return AgentConfig(run="t", robot_id="L", role="leader", dt=0.05, robot=p,
+                       team=(TeamMember("L", "leader", 0, 0),), object_radii=(0.14,))
