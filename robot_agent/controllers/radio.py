@@ -65,20 +65,36 @@ def merge_gossip(table: Table, inbox: Iterable[Message], own: Entry | None,
     so the outcome does not depend on message order.
     """
     best: dict[str, Entry] = {e[0]: (e[0], e[1], e[2], e[3], e[4] + 1) for e in table}
+    get = best.get
     for m in inbox:
         p = m.payload
         if p.get("kind") != "gs":
             continue
         rows = p.get("t")
-        if not isinstance(rows, list):
+        if type(rows) is not list:
             continue
         for e in rows:
-            if not (isinstance(e, list) and len(e) == 5 and isinstance(e[0], str)):
+            # hot path (every guider, every neighbour, every tick): test the
+            # age first and build the entry only when it wins
+            if type(e) is not list or len(e) != 5:
                 continue
-            cand: Entry = (e[0], int(e[1]), int(e[2]), int(e[3]), int(e[4]) + 1)
-            cur = best.get(cand[0])
-            if cur is None or cand[4] <= cur[4]:
-                best[cand[0]] = cand
+            gid = e[0]
+            age = e[4]
+            if type(gid) is not str:
+                continue
+            if type(age) is not int:
+                try:
+                    age = int(age)
+                except (TypeError, ValueError):
+                    continue
+            age += 1
+            cur = get(gid)
+            if cur is not None and age > cur[4]:
+                continue
+            try:
+                best[gid] = (gid, int(e[1]), int(e[2]), int(e[3]), age)
+            except (TypeError, ValueError):
+                continue
     if own is not None:
         best[own[0]] = own
     return tuple(best[k] for k in sorted(best) if best[k][4] <= 4 * max_age)
