@@ -15,7 +15,6 @@ import logging
 import os
 import sys
 import threading
-import time
 from pathlib import Path
 from typing import Any
 
@@ -75,8 +74,6 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
                         format=f"[{args.robot_id}] %(levelname)s %(message)s")
     log = logging.getLogger("robot_agent")
-    import zenoh
-
     from robot_agent.zenoh_link import (
         DEFAULT_ENDPOINT,
         ZenohAgent,
@@ -84,6 +81,7 @@ def main(argv: list[str] | None = None) -> int:
         fetch_config,
         install_stop_signals,
         make_config,
+        open_session,
     )
 
     stop = install_stop_signals()
@@ -103,15 +101,11 @@ def main(argv: list[str] | None = None) -> int:
 
     # A robot may boot before its world server (or gateway): keep trying, unless
     # told to stop or the launcher that started it is gone.
-    deadline = time.monotonic() + args.config_timeout
-    while True:
-        try:
-            session = zenoh.open(conf)
-            break
-        except zenoh.ZError as exc:
-            if time.monotonic() > deadline or give_up() or stop.wait(0.5):
-                print(f"robot-agent: cannot open a Zenoh session: {exc}", file=sys.stderr)
-                return 1
+    try:
+        session = open_session(conf, args.config_timeout, give_up)
+    except ConnectionError as exc:
+        print(f"robot-agent: {exc}", file=sys.stderr)
+        return 1
     try:
         try:
             config = fetch_config(session, args.run, args.robot_id, args.config_timeout,

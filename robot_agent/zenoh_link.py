@@ -68,6 +68,20 @@ def make_config(
     return conf
 
 
+def open_session(conf: zenoh.Config, timeout: float,
+                 give_up: Callable[[], bool] = lambda: False) -> zenoh.Session:
+    """Open a session, retrying while no router answers, for up to ``timeout``
+    seconds or until ``give_up()``. Raises ConnectionError with Zenoh's reason."""
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            return zenoh.open(conf)
+        except zenoh.ZError as exc:
+            if time.monotonic() > deadline or give_up():
+                raise ConnectionError(f"cannot open a Zenoh session: {exc}") from None
+            time.sleep(0.5)
+
+
 def fetch_config(session: zenoh.Session, run: str, robot_id: str, timeout: float,
                  give_up: Callable[[], bool] = lambda: False) -> AgentConfig:
     """Ask the world server for this robot's configuration, retrying until ``timeout``

@@ -10,8 +10,8 @@ from pathlib import Path
 import robot_agent
 
 PACKAGE = Path(robot_agent.__file__).parent
-#: The transport and the process entry point may use Zenoh; nothing else in robot_agent.
-TRANSPORT = {"zenoh_link.py", "main.py"}
+#: The transport may use Zenoh; nothing else in robot_agent (main.py goes through it).
+TRANSPORT = {"zenoh_link.py"}
 
 
 def imported_modules(path: Path) -> set[str]:
