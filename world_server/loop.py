@@ -269,7 +269,6 @@ class Simulation:
                 self.hash.update(rposes, oposes)
                 ticks_run = tick + 1
                 self._check_escape(rposes, oposes)
-                frame = None
                 if opt.sinks or opt.monitor:
                     frame = TickFrame(
                         tick=tick, time=world.time, robot_poses=rposes, object_poses=oposes,
