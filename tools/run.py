@@ -449,6 +449,3 @@ def write_plot(record: Path, png: Path) -> str | None:
         return None
     return str(png)
 
-
-if __name__ == "__main__":
-    os.environ.setdefault("PYTHONUNBUFFERED", "1")
