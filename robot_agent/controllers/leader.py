@@ -364,6 +364,7 @@ class LeaderController:
             if not travellers and all_stop:
                 busy: set[str] = set()
                 lanes: set[int] = set()
+                chase: set[int] = set()
                 push = None
                 for nb in percept.neighbours:
                     if nb.id == "P":
@@ -372,7 +373,8 @@ class LeaderController:
                 for k in (0, 1):
                     if guard[k]:
                         continue
-                    pick = self._pick(rows, est, k + 1, x, y, gamma, smap, g, busy, lanes, push)
+                    pick = self._pick(rows, est, k + 1, x, y, gamma, smap, g, busy, lanes, push,
+                                      chase)
                     if pick is None:
                         continue
                     gid, style, lane = pick
@@ -380,6 +382,8 @@ class LeaderController:
                     lanes.add(style)
                     if style != (1 if k == 0 else -1):
                         lanes.add(0)
+                        if gid in rows[0 if style > 0 else 1]:
+                            chase.add(style)
                     travellers.append(Traveller(gid, k + 1, style, "fic", next_n, phis[k], tick,
                                                 lane))
                     next_n += 1
@@ -544,7 +548,8 @@ class LeaderController:
     def _pick(self, rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
               row: int, x: float, y: float, gamma: float, smap: StaticMap | None, g: Gains,
               busy: set[str], lanes: set[int] | None = None,
-              push: Point | None = None) -> tuple[str, int, tuple[Point, ...]] | None:
+              push: Point | None = None, chase: set[int] | None = None
+              ) -> tuple[str, int, tuple[Point, ...]] | None:
         """Which guider fills row ``row``'s slot, which way round (its style), and its lane.
 
         The candidates of :meth:`_candidates`, in order, the first whose whole
@@ -553,14 +558,23 @@ class LeaderController:
         cycle. A style is a lane (+1: along row 1's outside, -1: row 2's), and
         two followers in one lane meet head to tail and push each other off
         it, so a pick that would share one is refused (the side waits for the
-        next cycle)."""
+        next cycle). One exception, ``chase``: lanes taken by a guider of the
+        lane's own row that steps out sideways and crosses the leader's front to
+        the other row's slot. A second guider bound for this lane's own slot
+        (not crossing) may follow it: both run the same way, it starts behind
+        the first (the next tail, or the other row's tail backing out behind
+        the formation) and stops at the slot before the front the first goes
+        round. After an obstacle stranded a row (paper-one-obstacle), both
+        slots then fill in one trip instead of two, the re-symmetrising too."""
         used = lanes or set()
+        chasing = chase or set()
         need = g.r + g.lane_clear
         seen: set[tuple[str, int]] = set()
         for gid, style in self._candidates(rows, est, row, x, y, gamma, smap, g, busy):
-            if style in used or (gid, style) in seen or gid not in est:
-                continue
             crosses = style != (1 if row == 1 else -1)
+            follows = style in chasing and not crosses
+            if (style in used and not follows) or (gid, style) in seen or gid not in est:
+                continue
             if crosses and 0 in used:
                 continue  # one crossing of the leader's front at a time
             seen.add((gid, style))

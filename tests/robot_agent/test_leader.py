@@ -207,3 +207,22 @@ def _cfg_for_lane():
                     neighbour_range=1.0, comm_range=0.6, margin=0.05)
     return AgentConfig(run="t", robot_id="L", role="leader", dt=0.05, robot=p,
                        team=(TeamMember("L", "leader", 0, 0),), object_radii=(0.14,))
+
+
+def test_a_tail_bound_for_its_own_slot_may_chase_a_front_crosser_in_its_lane() -> None:
+    # Re-symmetrising: row 2's tail G6 crosses the leader's front to row 1's slot
+    # along lane -1; row 2's next tail G5 follows it in that lane to row 2's slot
+    # in the same cycle (chase), instead of waiting for the next cycle.
+    from robot_agent.params import gains as _gains
+
+    g = _gains(config())
+    rows = (("G1",), ("G3", "G4", "G5", "G6"))
+    est = {"G1": (2.55, 0.75), "G3": (2.55, 1.25), "G4": (2.3, 1.25), "G5": (2.05, 1.25),
+           "G6": (1.8, 1.25)}
+    c = LeaderController()
+    first = c._pick(rows, est, 1, 2.3, 1.0, 0.0, None, g, set())
+    assert first is not None and first[0] == "G6" and first[1] == -1
+    busy, lanes = {"G6"}, {-1, 0}
+    assert c._pick(rows, est, 2, 2.3, 1.0, 0.0, None, g, busy, lanes) is None
+    second = c._pick(rows, est, 2, 2.3, 1.0, 0.0, None, g, busy, lanes, None, {-1})
+    assert second is not None and second[0] == "G5" and second[1] == -1
