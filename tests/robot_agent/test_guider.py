@@ -18,17 +18,13 @@ from robot_agent.interfaces import (
     AgentConfig,
     Message,
     Neighbour,
-    RobotParams,
     SensePacket,
     TeamMember,
 )
 from robot_agent.params import gains
+from tests.support.robots import PAPER_ROBOT
 
-PARAMS = RobotParams(
-    radius=0.1, max_speed=0.25, max_turn_rate=2.5, max_accel=0.5, max_turn_accel=5.0,
-    sensing_range=0.15, sensor_angles=tuple(math.radians(a) for a in range(-165, 181, 15)),
-    neighbour_range=1.0, comm_range=0.6, margin=0.05,
-)
+PARAMS = PAPER_ROBOT
 TEAM = (
     TeamMember("G1", "guider", 1, 0), TeamMember("G2", "guider", 1, 1),
     TeamMember("G3", "guider", 2, 0), TeamMember("G4", "guider", 2, 1),

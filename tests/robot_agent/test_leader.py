@@ -20,12 +20,9 @@ from robot_agent.interfaces import (
     StaticMap,
     TeamMember,
 )
+from tests.support.robots import PAPER_ROBOT
 
-PARAMS = RobotParams(
-    radius=0.1, max_speed=0.25, max_turn_rate=2.5, max_accel=0.5, max_turn_accel=5.0,
-    sensing_range=0.15, sensor_angles=tuple(math.radians(a) for a in range(-165, 181, 15)),
-    neighbour_range=1.0, comm_range=0.6, margin=0.05,
-)
+PARAMS = PAPER_ROBOT
 TEAM = tuple(sorted(
     [TeamMember("L", "leader", 0, 0), TeamMember("P", "pusher", 0, 0)]
     + [TeamMember(f"G{i + 1}", "guider", 1, i) for i in range(3)]
@@ -199,7 +196,7 @@ def test_lane_of_own_row_runs_outside_it_and_ends_beside_the_slot() -> None:
 def _cfg_for_lane():
     import math as _m
 
-    from robot_agent.interfaces import AgentConfig, RobotParams, TeamMember
+    from robot_agent.interfaces import AgentConfig, TeamMember
 
     p = RobotParams(radius=0.1, max_speed=0.25, max_turn_rate=2.5, max_accel=0.5,
                     max_turn_accel=5.0, sensing_range=0.15,

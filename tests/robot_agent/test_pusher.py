@@ -5,13 +5,10 @@ from __future__ import annotations
 import math
 
 from robot_agent.controllers.pusher import PUSHING, STOP_S, PusherController, chain_length
-from robot_agent.interfaces import AgentConfig, Neighbour, RobotParams, SensePacket, TeamMember
+from robot_agent.interfaces import AgentConfig, Neighbour, SensePacket, TeamMember
+from tests.support.robots import PAPER_ROBOT
 
-PARAMS = RobotParams(
-    radius=0.1, max_speed=0.25, max_turn_rate=2.5, max_accel=0.5, max_turn_accel=5.0,
-    sensing_range=0.15, sensor_angles=tuple(math.radians(a) for a in range(-165, 181, 15)),
-    neighbour_range=1.0, comm_range=0.6, margin=0.05,
-)
+PARAMS = PAPER_ROBOT
 CFG = AgentConfig(run="t", robot_id="P", role="pusher", dt=0.05, robot=PARAMS,
                   team=(TeamMember("P", "pusher", 0, 0),), object_radii=(0.14, 0.12))
 
