@@ -113,6 +113,12 @@ class GuiderState:
     dx: float = 0.0
     """Odometry: map-frame displacement since the order (compass and speed), m."""
     dy: float = 0.0
+    ref: str = "L"
+    """The robot whose range-and-bearing reading anchors the reference point:
+    ``L`` (eq. (8)'s p_k^L) or ``P`` (beside the pusher: a rear fill)."""
+    auto: bool = False
+    """The E1G order said: line up as soon as the lane's end is reached (a
+    rear fill, out of the leader's sight)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -411,12 +417,15 @@ class GuiderController:
                 raw_lane = o.get("lane") or []
                 lane = tuple((float(p[0]), float(p[1])) for p in raw_lane
                              if isinstance(p, list) and len(p) == 2)
+                ref = "P" if o.get("ref") == "P" else "L"
                 s = replace(s, mode=FIC, style=int(o["style"]), target_row=int(o["row"]),
                             gamma=float(o["gamma"]), phi=float(o["phi"]), order_n=n, ticks=0,
-                            lost=-1 if lane else ALIGN, lane=lane, wp=0, dx=0.0, dy=0.0)
+                            lost=-1 if lane else ALIGN, lane=lane, wp=0, dx=0.0, dy=0.0,
+                            ref=ref, auto=bool(o.get("auto")) and bool(lane))
             elif cmd == "line":
                 s = replace(s, mode=LINE, target_row=int(o["row"]), gamma=float(o["gamma"]),
-                            phi=float(o["phi"]), order_n=n, ticks=0)
+                            phi=float(o["phi"]), order_n=n, ticks=0,
+                            ref="P" if o.get("ref") == "P" else "L")
         angles = config.robot.sensor_angles
         cmd_out = Command(0.0, 0.0)
         if s.mode != STOP_S:
@@ -433,8 +442,13 @@ class GuiderController:
         if s.mode != STOP_S and not aligning:
             seen = min(percept.ranges) < g.s_max if percept.ranges else False
             s = replace(s, lost=0 if seen else (-1 if s.lost < 0 else s.lost + 1))
+        if s.mode == FIC and s.auto and s.lane and not aligning:
+            ex, ey = s.lane[-1]
+            if s.wp >= len(s.lane) - 1 and math.hypot(ex - s.dx, ey - s.dy) < g.lane_tol:
+                # the order's own E2G: at the lane's end, line up beside its ref
+                s = replace(s, mode=LINE, ticks=0)
         if s.mode == LINE:
-            lead = neighbour(percept.neighbours, "L")
+            lead = neighbour(percept.neighbours, s.ref)
             if lead is None:
                 cmd_out = follow_in_contact(percept.ranges, angles, s.style, g, s.lost, config.dt,
                                            percept.neighbours)

@@ -21,6 +21,9 @@ Side readings (E1L/E2L). A side k is *guarded* when
 
 * the map says no guider fits in the slot (clearance below r +
   ``lane_clear``): an obstacle just beyond the side rays' reach.
+* no guider has a lane into the slot that the map leaves clear (obstacles
+  close every way round, as with boxes on alternating sides): the leader
+  goes on rather than wait for ever, and fills the side once a lane opens.
 
 E2L (moving -> stop): a side is not guarded. E1L (stop -> moving): both are,
 nobody is lining up, and (our guard, not in Table I) the pusher's
@@ -98,6 +101,11 @@ class Traveller:
     """Tick of the first order."""
     lane: tuple[Point, ...] = ()
     """The E1G order's lane (offsets from the guider's estimated position)."""
+    rear: bool = False
+    """A rear fill: it lines up beside the pusher (ref ``P``) and joins its
+    row as the tail."""
+    target: Point = (0.0, 0.0)
+    """Rear fill: the map point beside the pusher it was sent to."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -295,7 +303,7 @@ class LeaderController:
         # --- faulty guiders (section V-B)
         dead = list(s.dead)
         for ent in table:
-            if ent[4] > g.dead_ticks and ent[0] not in dead:
+            if ent[4] > g.dead_ticks and ent[0] not in dead and ent[0] != radio.PUSHER:
                 dead.append(ent[0])
         dead_t = tuple(sorted(dead))
         rows = (tuple(i for i in s.rows[0] if i not in dead_t),
@@ -307,13 +315,17 @@ class LeaderController:
         still: list[Traveller] = []
         for t in travellers:
             e = radio.entry(table, t.id)
-            if (t.phase == "line" and e is not None and e[3] >= t.n
-                    and e[1] == radio.CODES["stop"]):
+            if (t.phase == "line" or t.rear) and e is not None and e[3] >= t.n \
+                    and e[1] == radio.CODES["stop"]:
                 k = t.row - 1
                 others = tuple(i for i in rows[1 - k] if i != t.id)
-                mine = (t.id,) + tuple(i for i in rows[k] if i != t.id)
+                if t.rear:
+                    mine = tuple(i for i in rows[k] if i != t.id) + (t.id,)
+                    est[t.id] = t.target
+                else:
+                    mine = (t.id,) + tuple(i for i in rows[k] if i != t.id)
+                    est[t.id] = slot_map(x, y, s.gamma, t.row, off)
                 rows = (mine, others) if k == 0 else (others, mine)
-                est[t.id] = slot_map(x, y, s.gamma, t.row, off)
             else:
                 still.append(t)
         travellers = still
@@ -332,7 +344,16 @@ class LeaderController:
             gl, ol = list(guard), list(obst)
             for k in (0, 1):
                 sx, sy = slot_map(x, y, gamma, k + 1, 2 * g.r + g.eps)
-                if planner.clearance(config.static_map, sx, sy) < g.r + g.lane_clear:
+                c = planner.clearance(config.static_map, sx, sy)
+                if c < g.r + g.lane_clear:
+                    gl[k] = ol[k] = True
+                elif not gl[k] and self._pick(rows, est, k + 1, x, y, gamma,
+                                              config.static_map, g, set()) is None:
+                    # No guider has a clear lane into the slot: obstacles close every
+                    # way (a slanted face beside it, a box at the leader's front and
+                    # another behind). Waiting would wait for ever; the side counts
+                    # as the obstacles' until the leader has moved on far enough
+                    # for a lane to open.
                     gl[k] = ol[k] = True
             guard, obst = (gl[0], gl[1]), (ol[0], ol[1])
         mode = s.mode
@@ -349,18 +370,47 @@ class LeaderController:
             if nb.id == "P":
                 push_last = (x + nb.distance * math.cos(th + nb.bearing),
                              y + nb.distance * math.sin(th + nb.bearing))
+        # The pusher's own word on its flanks (gossip), when fresh: rows 1, 2.
+        rep = radio.entry(table, radio.PUSHER)
+        p_flank: tuple[bool, bool] | None = None
+        if rep is not None and rep[4] <= g.dead_ticks:
+            p_flank = (bool(rep[2] & radio.FLANK_RIGHT), bool(rep[2] & radio.FLANK_LEFT))
+        # The side a rear fill should go to: the pusher stands, unflanked there.
+        want_rear: int | None = None
+        if p_flank is not None and rep is not None and rep[1] == radio.CODES["stop"] \
+                and not (p_flank[0] and p_flank[1]) and push_last is not None:
+            want_rear = 0 if not p_flank[0] else 1
+            if not p_flank[0] and not p_flank[1] and len(rows[1]) < len(rows[0]):
+                want_rear = 1
+        rear_busy = any(t.rear for t in travellers)
+        if mode == MOVE and push_last is not None and \
+                math.hypot(x - push_last[0], y - push_last[1]) > self._reach(rows, config, g):
+            mode = STOP_S  # never run away from the objects it leads
         if mode == STOP_S and not done and guard[0] and guard[1] \
-                and not any(t.phase == "line" for t in travellers) \
+                and not any(t.phase == "line" for t in travellers) and not rear_busy \
                 and (self._pusher_near(percept, config, g)
-                     or self._pusher_unflanked(rows, est, push_last, x, y, gamma, config, g)):
+                     or (self._pusher_unflanked(rows, est, push_last, x, y, gamma, config, g)
+                         and (want_rear is None or push_last is None
+                              or self._pick_rear(rows, est, want_rear, push_last, x, y,
+                                                 gamma, config.static_map, g) is None))):
             mode = MOVE  # E1L
         # --- Algorithm 4 (orders), only in stop
         next_n = s.next_n
         phis = list(s.phis)
         smap = config.static_map
         if mode == STOP_S and not done:
-            alive_guiders = [a for a in table if a[0] not in dead_t]
+            alive_guiders = [a for a in table if a[0] not in dead_t and a[0] != radio.PUSHER]
             all_stop = all(a[1] == radio.CODES["stop"] for a in alive_guiders)
+            if not travellers and all_stop and guard[0] and guard[1] \
+                    and want_rear is not None and push_last is not None:
+                rp = self._pick_rear(rows, est, want_rear, push_last, x, y, gamma, smap, g)
+                if rp is not None:
+                    gid, style, lane, tgt = rp
+                    from_behind = style == (1 if want_rear == 0 else -1)
+                    phi_r = wrap(gamma if from_behind else gamma + math.pi)
+                    travellers.append(Traveller(gid, want_rear + 1, style, "fic", next_n,
+                                                phi_r, tick, lane, True, tgt))
+                    next_n += 1
             if not travellers and all_stop:
                 busy: set[str] = set()
                 lanes: set[int] = set()
@@ -392,7 +442,7 @@ class LeaderController:
             upd: list[Traveller] = []
             for t in travellers:
                 n = nbrs.get(t.id)
-                if t.phase == "fic" and n is not None:
+                if t.phase == "fic" and n is not None and not t.rear:
                     px = x + n.distance * math.cos(th + n.bearing)
                     py = y + n.distance * math.sin(th + n.bearing)
                     sx, sy = slot_map(x, y, gamma, t.row, off)
@@ -416,7 +466,8 @@ class LeaderController:
             if e is not None and e[3] >= t.n:
                 continue
             orders.append(radio.order(t.id, t.n, t.phase, t.row, t.style, gamma, t.phi,
-                                      t.lane if t.phase == "fic" else ()))
+                                      t.lane if t.phase == "fic" else (),
+                                      "P" if t.rear else "L", t.rear))
         new = replace(
             s, mode=mode, seg=seg, done=done, gamma=gamma, rows=rows,
             est=tuple(sorted((i, p[0], p[1]) for i, p in est.items())),
@@ -439,6 +490,15 @@ class LeaderController:
         return False
 
     @staticmethod
+    def _reach(rows: tuple[tuple[str, ...], tuple[str, ...]], config: AgentConfig,
+               g: Gains) -> float:
+        """How far ahead of the pusher the leader may ever get: the object chain
+        plus ``lead_wait`` plus one full row."""
+        chain = 2 * g.r + sum(2 * o for o in config.object_radii)
+        n_row = max(len(rows[0]), len(rows[1]), 1)
+        return chain + g.lead_wait + n_row * (2 * g.r + g.eps)
+
+    @staticmethod
     def _pusher_unflanked(rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
                           push: Point | None, x: float, y: float, gamma: float,
                           config: AgentConfig, g: Gains) -> bool:
@@ -451,10 +511,7 @@ class LeaderController:
         full row's length ahead of the pusher (it never runs away further)."""
         if push is None:
             return False
-        chain = 2 * g.r + sum(2 * o for o in config.object_radii)
-        n_row = max(len(rows[0]), len(rows[1]), 1)
-        reach = chain + g.lead_wait + n_row * (2 * g.r + g.eps)
-        if math.hypot(x - push[0], y - push[1]) > reach:
+        if math.hypot(x - push[0], y - push[1]) > LeaderController._reach(rows, config, g):
             return False
         off = 2 * g.r + g.eps
         for k in (0, 1):
@@ -544,6 +601,75 @@ class LeaderController:
             # ahead of the slot, within the lining-up order's reach
             pts.append(pt(2 * g.r + g.s_desired, -sj * off))
         return tuple((px - p0[0], py - p0[1]) for px, py in pts)
+
+    def _pick_rear(self, rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
+                   k: int, push: Point, x: float, y: float, gamma: float,
+                   smap: StaticMap | None, g: Gains
+                   ) -> tuple[str, int, tuple[Point, ...], Point] | None:
+        """A rear fill for side ``k`` (0: row 1): the other row's tail, its lane
+        and the point beside the pusher it lines up at; None if none fits.
+
+        The row that flanks the pusher on side k ends ahead of it (after an
+        obstacle replaced that row, or when the object chain is long): the
+        leader's cycling only ever adds guiders at the head, so waiting for
+        the pusher there waits for ever. The other row's tail goes to a point
+        on side k beside the pusher, or up to one slot ahead of it (still
+        within ``push_flank`` of it), the first the map lets a lane reach:
+        backing out behind the formation and the pusher, crossing and coming
+        in from behind (VEDF rotation gamma); or, where an obstacle just
+        behind the pusher closes that way, forward along its own row's
+        outside, round the leader's front and back along side k's outside,
+        coming in from ahead (rotation gamma + pi). Only taken from a row
+        longer than row k by two or more, and never its head."""
+        other = 1 - k
+        theirs = [i for i in rows[other] if i in est]
+        mine = [i for i in rows[k] if i in est]
+        if len(theirs) < 2 or len(theirs) - len(mine) < 2:
+            return None
+        gid = theirs[-1]
+        off = 2 * g.r + g.eps
+        width = 2 * g.r + g.s_desired
+        ux, uy = math.cos(gamma), math.sin(gamma)
+        nx, ny = -uy, ux
+        need = g.r + g.lane_clear
+        sk = _row_sign(k + 1)
+
+        def along(p: Point) -> float:
+            return (p[0] - x) * ux + (p[1] - y) * uy
+
+        def lateral(p: Point) -> float:
+            return (p[0] - x) * nx + (p[1] - y) * ny
+
+        def pt(a: float, lat: float) -> Point:
+            return (x + a * ux + lat * nx, y + a * uy + lat * ny)
+
+        p0 = est[gid]
+        backs = [along(est[i]) for r in (theirs, mine) for i in r[-1:]]
+        backs += [along(p0), along(push)]
+        crossings = sorted({min(backs) - width, along(push) - width})
+        ap = along(push)
+        style_behind = 1 if k == 0 else -1  # the formation on its left going to row 1's side
+        for ahead in (0.0, 0.5 * off, off):
+            tgt = pt(ap + ahead, lateral(push) + sk * off)
+            for a_cross in crossings:
+                if along(p0) < a_cross:
+                    continue
+                pts = [p0, pt(a_cross, lateral(p0)), pt(a_cross, lateral(tgt)),
+                       pt(along(tgt) - width, lateral(tgt))]
+                if smap is None or _lane_clear(smap, [*pts, tgt], need, 0.5 * g.r):
+                    lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
+                    return gid, style_behind, lane, tgt
+            # from ahead: the other row's own lane round the leader's front
+            style = -style_behind
+            front = [(p0[0] + a, p0[1] + b)
+                     for a, b in self._lane(rows, est, gid, style, k + 1, x, y, gamma, None, g)]
+            lat_out = sk * (off + width)
+            pts = [p0, *front, pt(0.0, lat_out), pt(along(tgt) + width, lat_out),
+                   pt(along(tgt) + width, lateral(tgt))]
+            if smap is None or _lane_clear(smap, [*pts, tgt], need, 0.5 * g.r):
+                lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
+                return gid, style, lane, tgt
+        return None
 
     def _pick(self, rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
               row: int, x: float, y: float, gamma: float, smap: StaticMap | None, g: Gains,

@@ -26,8 +26,16 @@ with the leader as the goal: steer to b_o + K (b_o - b_L), b_o the bearing
 of the object ahead (front rays), b_L the leader's (range and bearing), so
 the pusher slides round behind the object until the object lies on the line
 to the leader (a round object pushed off-centre otherwise slips sideways).
+When the leader is beyond range-and-bearing reach (a chain of three
+objects is nearly as long as the reach) the pusher keeps the object ahead
+dead ahead instead (at the start it drives up to the objects that way).
 
-Uses only ``ranges``, ``neighbours`` and ``inbox``-free local sensing.
+Radio: every tick the pusher gossips its state and which of its sides are
+flanked (``radio.PUSHER`` entry); the guiders pass it on to the leader, which
+orders a guider to the unflanked side (the leader's ``rear fill``) instead of
+waiting for a pusher that cannot push.
+
+Uses only ``ranges`` and ``neighbours``; it reads no ``inbox``.
 """
 
 from __future__ import annotations
@@ -36,6 +44,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from robot_agent.controllers import radio
 from robot_agent.controllers._common import cached_gains, clamp, min_over, sector, wrap
 from robot_agent.interfaces import AgentConfig, Command, Payload, SensePacket
 from robot_agent.params import Gains
@@ -131,8 +140,10 @@ class PusherController:
         packed = lead is not None and lead.distance < chain_length(config) + g.push_pack_slack
         mode = PUSHING if (fl and fr and not packed) else STOP_S
         ticks = state.ticks + 1 if mode == state.mode else 0
+        bits = (radio.FLANK_LEFT if fl else 0) | (radio.FLANK_RIGHT if fr else 0)
+        out = (radio.gossip_payload(((radio.PUSHER, radio.CODES[mode], bits, 0, 0),), 1),)
         if mode == STOP_S:
-            return PusherState(mode, ticks), Command(0.0, 0.0), ()
+            return PusherState(mode, ticks), Command(0.0, 0.0), out
         w = clamp(g.push_center_gain * (sl - sr), -g.push_center_max, g.push_center_max)
         obj = _object_bearing(percept.ranges, config.robot.sensor_angles, g.s_max)
         v = g.push_speed
@@ -144,9 +155,13 @@ class PusherController:
             w += g.push_leader_gain * wrap(want)
             if abs(lead.bearing) > 0.5 * math.pi:
                 v = 0.0  # facing away from the leader: turn in place first
+        elif obj is not None:
+            # the leader beyond range-and-bearing reach (a long object chain):
+            # keep the object dead ahead
+            w += g.push_leader_gain * wrap(obj)
         w = clamp(w, -0.5 * g.w_max, 0.5 * g.w_max)
         if lead is not None:
             # slow down over the last stretch before the objects are packed
             gap = lead.distance - chain_length(config) - g.push_pack_slack
             v = min(v, max(0.2 * g.push_speed, 2.0 * gap))
-        return PusherState(mode, ticks), Command(v, w), ()
+        return PusherState(mode, ticks), Command(v, w), out

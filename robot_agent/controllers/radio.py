@@ -23,7 +23,12 @@ Payloads (msgpack-able dicts, finite numbers only, kept small):
     range-and-bearing reading of ``L`` to build the reference point and the
     field. ``lane`` (optional, ``fic`` only): the route the leader planned on
     its model of the formation, as waypoints in map-frame offsets from where
-    the receiver stands (it follows them by compass and odometry). The
+    the receiver stands (it follows them by compass and odometry).
+    ``"ref": "P"`` and ``"auto": true`` (optional) make it a *rear fill*: the
+    reference point is beside the pusher, p^P + (2r + eps) sideways (eq. (8)
+    with the pusher's range-and-bearing reading in place of the leader's),
+    and the guider lines up by itself at the lane's end (the leader cannot
+    see that far back to give E2G). The
     leader repeats an order every tick until the guider's gossip
     acknowledges it; every other guider relays each order it hears, once per
     ``retry`` ticks and up to :data:`MAX_HOPS` hops.
@@ -33,7 +38,12 @@ Payloads (msgpack-able dicts, finite numbers only, kept small):
     the number of the last order it executed, and the entry's age in ticks
     (0 from the robot itself, +1 per hop and per tick). The leader learns the
     team's states (Alg. 4's "all guiders stop") and who is alive (a killed
-    guider's entry only ages) from it.
+    guider's entry only ages) from it. The pusher gossips an entry of its
+    own, ``["P", code, flanks, 0, 0]``: ``flanks`` has bit :data:`FLANK_RIGHT`
+    set when its right side is flanked, :data:`FLANK_LEFT` its left. The
+    guiders pass it on with theirs, so the leader learns hop by hop which
+    side of the pusher a guider is missing from (E1P as the pusher sees it),
+    instead of guessing from its model of the rows.
 """
 
 from __future__ import annotations
@@ -44,7 +54,13 @@ from typing import Any
 from robot_agent.interfaces import Message, Payload
 
 #: FSM state codes carried by gossip.
-CODES = {"stop": 0, "following-in-contact": 1, "lining-up": 2}
+CODES = {"stop": 0, "following-in-contact": 1, "lining-up": 2, "pushing": 3}
+
+#: The pusher's gossip entry: ``(PUSHER, CODES[mode], flank bits, 0, 0)``.
+PUSHER = "P"
+#: Flank bits of the pusher's entry: its right side (row 1's) and its left (row 2's).
+FLANK_RIGHT = 1
+FLANK_LEFT = 2
 NAMES = {v: k for k, v in CODES.items()}
 
 #: Orders are not relayed beyond this many hops (a row of 7 at 2 robots a hop needs 4).
@@ -113,11 +129,17 @@ def entry(table: Table, robot_id: str) -> Entry | None:
 
 
 def order(to: str, n: int, cmd: str, row: int, style: int, gamma: float,
-          phi: float, lane: Sequence[tuple[float, float]] = ()) -> dict[str, Any]:
+          phi: float, lane: Sequence[tuple[float, float]] = (), ref: str = "L",
+          auto: bool = False) -> dict[str, Any]:
     """An order payload as the leader sends it (hop 0). ``lane`` (E1G only):
-    waypoints as map-frame offsets from the receiver's position, m."""
+    waypoints as map-frame offsets from the receiver's position, m. ``ref``
+    ``P`` and ``auto``: a rear fill (see the module docstring)."""
     p: dict[str, Any] = {"kind": "order", "to": to, "n": n, "cmd": cmd, "row": row,
                          "style": style, "gamma": float(gamma), "phi": float(phi), "hop": 0}
+    if ref != "L":
+        p["ref"] = ref
+    if auto:
+        p["auto"] = True
     if lane:
         p["lane"] = [[round(float(a), 4), round(float(b), 4)] for a, b in lane]
     return p

@@ -227,3 +227,19 @@ def test_sparse_ring_gets_virtual_rays() -> None:
     sec = _sectors(epuck)
     assert sec.n_real == 8 and len(sec.angles) > 16
     assert sec.side_l and sec.side_r
+
+
+def test_rear_fill_lines_up_beside_the_pusher_at_the_lanes_end() -> None:
+    c = GuiderController()
+    p = radio.order("G2", 9, "fic", 2, -1, 0.0, 0.0, [(-0.3, 0.0)], "P", True)
+    s, _, _ = c.step(c.initial_state(config()), packet(inbox=[Message("L", p)]), config())
+    assert s.mode == FIC and s.ref == "P" and s.auto
+    # at the lane's end (odometry) it lines up by itself, on the pusher's reading
+    s = replace(s, dx=-0.3, dy=0.0, wp=0)
+    pusher = Neighbour("P", 0.4, math.radians(-40))
+    s, cmd, _ = c.step(s, packet(1, neighbours=[pusher]), config())
+    assert s.mode == LINE and s.order_n == 9 and cmd.v >= 0.0
+    # E3G beside the pusher: p^P + (2r + eps) to its left (row 2's side)
+    at = Neighbour("P", 0.25, -math.pi / 2)
+    s, cmd, _ = c.step(s, packet(2, neighbours=[at]), config())
+    assert s.mode == STOP_S and s.row == 2 and (cmd.v, cmd.omega) == (0.0, 0.0)

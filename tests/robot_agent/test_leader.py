@@ -223,3 +223,48 @@ def test_a_tail_bound_for_its_own_slot_may_chase_a_front_crosser_in_its_lane() -
     assert c._pick(rows, est, 2, 2.3, 1.0, 0.0, None, g, busy, lanes) is None
     second = c._pick(rows, est, 2, 2.3, 1.0, 0.0, None, g, busy, lanes, None, {-1})
     assert second is not None and second[0] == "G5" and second[1] == -1
+
+
+def test_pusher_gossip_of_a_free_side_brings_a_rear_fill() -> None:
+    # Rows 1 and 2 hold 4 and 1 guiders (after an obstacle replaced row 2):
+    # the pusher, 1.2 m back and out of the leader's range-and-bearing reach,
+    # gossips that its left (row 2's) side is free. Waiting for it would wait
+    # for ever; the leader sends row 1's tail round the back to stand beside
+    # it, lining up on the pusher's reading (ref P) by itself at the lane's end.
+    c = LeaderController()
+    cfg = config()
+    s0 = c.initial_state(cfg)
+    s0 = replace(s0, rows=(("G1", "G2", "G3", "G5"), ("G4",)))
+    s, _, _ = c.step(s0, packet(neighbours=[*HEADS, Neighbour("P", 0.95, math.pi)]), cfg)
+    s = replace(s, mode=STOP_S, push_last=(2.3 - 1.2, 1.0))
+    est = dict((i, (px, py)) for i, px, py in s.est)
+    est["G5"] = (2.3 - 3 * 0.25, 0.75)
+    s = replace(s, est=tuple(sorted((i, p[0], p[1]) for i, p in est.items())))
+    push = Message("G2", {"kind": "gs", "t": [["P", radio.CODES["stop"], radio.FLANK_RIGHT,
+                                               0, 0]]})
+    s, cmd, out = c.step(s, packet(1, neighbours=HEADS, inbox=[all_stopped(), push]), cfg)
+    assert s.mode == STOP_S and cmd.v == 0.0
+    o = orders(out)
+    assert len(o) == 1 and o[0]["to"] == "G5" and o[0]["row"] == 2
+    assert o[0]["ref"] == "P" and o[0]["auto"] is True
+    # the lane ends behind the point beside the pusher, on row 2's (left) side
+    ex, ey = o[0]["lane"][-1]
+    end = (est["G5"][0] + ex, est["G5"][1] + ey)
+    assert end[0] < 2.3 - 1.2 and abs(end[1] - (1.0 + 0.25)) < 1e-6
+    # once it stands there the rows gain a tail on the left
+    t = s.travellers[0]
+    assert t.rear and t.target == (2.3 - 1.2, 1.25)
+    done = gossip(("G5", radio.CODES["stop"], 2, t.n))
+    s, _, _ = c.step(s, packet(2, neighbours=HEADS, inbox=[done]), cfg)
+    assert s.rows == (("G1", "G2", "G3"), ("G4", "G5")) and not s.travellers
+
+
+def test_never_runs_away_from_the_pusher() -> None:
+    c = LeaderController()
+    cfg = config()
+    s, _, _ = c.step(c.initial_state(cfg), packet(neighbours=[*HEADS, PUSHER]), cfg)
+    assert s.mode == MOVE
+    # the pusher was last seen farther back than the chain plus a whole row
+    s = replace(s, push_last=(2.3 - 3.0, 1.0))
+    s, cmd, _ = c.step(s, packet(1, neighbours=HEADS, inbox=[all_stopped()]), cfg)
+    assert s.mode == STOP_S and cmd.v == 0.0

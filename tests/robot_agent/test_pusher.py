@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 from robot_agent.controllers.pusher import PUSHING, STOP_S, PusherController, chain_length
+from robot_agent.controllers.radio import CODES, FLANK_LEFT, FLANK_RIGHT
 from robot_agent.interfaces import AgentConfig, Neighbour, SensePacket, TeamMember
 from tests.support.robots import PAPER_ROBOT
 
@@ -30,7 +31,16 @@ def test_E2P_guiders_on_both_sides_push() -> None:
     c = PusherController()
     s, cmd, out = c.step(c.initial_state(CFG), packet(ring(a90=0.05, am90=0.05), [FAR_LEADER]),
                          CFG)
-    assert s.mode == PUSHING and cmd.v > 0 and out == ()
+    assert s.mode == PUSHING and cmd.v > 0
+    # it tells the leader, by gossip, its state and that both sides are flanked
+    assert out == ({"kind": "gs", "t": [["P", CODES["pushing"], FLANK_LEFT | FLANK_RIGHT,
+                                         0, 0]]},)
+
+
+def test_pusher_gossips_its_free_side() -> None:
+    c = PusherController()
+    _, _, out = c.step(c.initial_state(CFG), packet(ring(am90=0.05), [FAR_LEADER]), CFG)
+    assert out[0]["t"] == [["P", CODES["stop"], FLANK_RIGHT, 0, 0]]
 
 
 def test_E2P_an_obstacle_replaces_a_row() -> None:
