@@ -119,6 +119,13 @@ class GuiderState:
     auto: bool = False
     """The E1G order said: line up as soon as the lane's end is reached (a
     rear fill, out of the leader's sight)."""
+    goal: tuple[float, float] | None = None
+    """Rear fill: the point to line up at, in the lane's odometry offsets (the
+    order's estimate; replaced by the pusher's reading when it is seen)."""
+    fix: tuple[float, float] | None = None
+    """Lining up at a fixed point (odometry offsets) instead of at a moving
+    robot's reading: a rear fill stands where the pusher was when it arrived,
+    not chase it along an obstacle."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -418,14 +425,18 @@ class GuiderController:
                 lane = tuple((float(p[0]), float(p[1])) for p in raw_lane
                              if isinstance(p, list) and len(p) == 2)
                 ref = "P" if o.get("ref") == "P" else "L"
+                raw_goal = o.get("goal")
+                goal = (float(raw_goal[0]), float(raw_goal[1])) \
+                    if isinstance(raw_goal, list) and len(raw_goal) == 2 else None
                 s = replace(s, mode=FIC, style=int(o["style"]), target_row=int(o["row"]),
                             gamma=float(o["gamma"]), phi=float(o["phi"]), order_n=n, ticks=0,
                             lost=-1 if lane else ALIGN, lane=lane, wp=0, dx=0.0, dy=0.0,
-                            ref=ref, auto=bool(o.get("auto")) and bool(lane))
+                            ref=ref, auto=bool(o.get("auto")) and bool(lane), goal=goal,
+                            fix=None)
             elif cmd == "line":
                 s = replace(s, mode=LINE, target_row=int(o["row"]), gamma=float(o["gamma"]),
                             phi=float(o["phi"]), order_n=n, ticks=0,
-                            ref="P" if o.get("ref") == "P" else "L")
+                            ref="P" if o.get("ref") == "P" else "L", fix=None)
         angles = config.robot.sensor_angles
         cmd_out = Command(0.0, 0.0)
         if s.mode != STOP_S:
@@ -445,17 +456,36 @@ class GuiderController:
         if s.mode == FIC and s.auto and s.lane and not aligning:
             ex, ey = s.lane[-1]
             if s.wp >= len(s.lane) - 1 and math.hypot(ex - s.dx, ey - s.dy) < g.lane_tol:
-                # the order's own E2G: at the lane's end, line up beside its ref
-                s = replace(s, mode=LINE, ticks=0)
+                # the order's own E2G: at the lane's end, line up beside its ref,
+                # at the point its reading gives now (or the order's estimate)
+                fix = s.goal
+                rnb = neighbour(percept.neighbours, s.ref)
+                if rnb is not None:
+                    fx, fy = slot_relative(rnb.distance, rnb.bearing, percept.heading, s.gamma,
+                                           s.target_row, 2 * g.r + g.eps)
+                    at = (s.dx + fx, s.dy + fy)
+                    # the leader's estimate is checked clear on its map, the
+                    # reading is not: a pusher that moved on along an obstacle
+                    # would put the point into it. The reading only when the
+                    # order has no estimate.
+                    if fix is None:
+                        fix = at
+                s = replace(s, mode=LINE, ticks=0, fix=fix)
         if s.mode == LINE:
             lead = neighbour(percept.neighbours, s.ref)
+            if s.fix is not None:
+                # a fixed point, tracked by odometry
+                lead = Neighbour(s.ref, 0.0, 0.0)
             if lead is None:
                 cmd_out = follow_in_contact(percept.ranges, angles, s.style, g, s.lost, config.dt,
                                            percept.neighbours)
             else:
                 off = 2 * g.r + g.eps
-                sx, sy = slot_relative(lead.distance, lead.bearing, percept.heading, s.gamma,
-                                       s.target_row, off)
+                if s.fix is not None:
+                    sx, sy = s.fix[0] - s.dx, s.fix[1] - s.dy
+                else:
+                    sx, sy = slot_relative(lead.distance, lead.bearing, percept.heading,
+                                           s.gamma, s.target_row, off)
                 dist = math.hypot(sx, sy)
                 behind = (sx * math.cos(percept.heading) + sy * math.sin(percept.heading)) < 0
                 if dist < g.s_eps or (dist < 2 * g.s_eps and behind):
@@ -475,7 +505,9 @@ class GuiderController:
         elif s.mode == FIC:
             cmd_out = follow_in_contact(percept.ranges, angles, s.style, g, s.lost, config.dt,
                                            percept.neighbours)
-        own: radio.Entry = (me, radio.CODES[s.mode], s.row, s.order_n, 0)
+        # the row field: its row, or while it travels the row it is bound for
+        own: radio.Entry = (me, radio.CODES[s.mode], s.row if s.mode == STOP_S else s.target_row,
+                            s.order_n, 0)
         table = radio.merge_gossip(s.gossip, percept.inbox, own, g.dead_ticks)
         s = replace(s, relayed=relayed, gossip=table, ticks=s.ticks + 1)
         outbox: list[Payload] = [radio.gossip_payload(table, g.dead_ticks)]

@@ -305,23 +305,50 @@ class LeaderController:
         for ent in table:
             if ent[4] > g.dead_ticks and ent[0] not in dead and ent[0] != radio.PUSHER:
                 dead.append(ent[0])
+        # A guider taken for dead that is heard of again was only out of radio
+        # reach (behind the formation, alone): it is re-adopted, as the tail
+        # of the row its gossip names when it stands, else as a traveller.
+        revived = [e for e in table if e[0] in dead and e[4] <= g.dead_ticks // 2]
+        dead = [i for i in dead if all(e[0] != i for e in revived)]
         dead_t = tuple(sorted(dead))
         rows = (tuple(i for i in s.rows[0] if i not in dead_t),
                 tuple(i for i in s.rows[1] if i not in dead_t))
         est = {i: (px, py) for i, px, py in s.est}
         travellers = [t for t in s.travellers if t.id not in dead_t]
         off = 2 * g.r + g.eps
+        for rv in revived:
+            k = 0 if rv[2] == 1 else 1
+            if any(t.id == rv[0] for t in travellers) or rv[0] in rows[k] or rv[0] in rows[1 - k]:
+                continue
+            if rv[1] == radio.CODES["stop"]:
+                if rows[k] and rows[k][-1] in est:
+                    tx, ty = est[rows[k][-1]]
+                    est[rv[0]] = (tx - off * math.cos(s.gamma), ty - off * math.sin(s.gamma))
+                else:
+                    est[rv[0]] = slot_map(x, y, s.gamma, k + 1, off)
+                mine = (*rows[k], rv[0])
+                rows = (mine, rows[1]) if k == 0 else (rows[0], mine)
+            else:
+                phase = "line" if rv[1] == radio.CODES["lining-up"] else "fic"
+                travellers.append(Traveller(rv[0], k + 1, 1 if k == 0 else -1, phase, rv[3],
+                                            s.phis[k], tick))
         # --- travellers that have lined up become heads
         still: list[Traveller] = []
         for t in travellers:
             e = radio.entry(table, t.id)
-            if (t.phase == "line" or t.rear) and e is not None and e[3] >= t.n \
-                    and e[1] == radio.CODES["stop"]:
+            if e is not None and e[3] >= t.n and e[1] == radio.CODES["stop"]:
+                # done: a lined-up head, a rear fill, or a re-adopted guider that
+                # stopped by itself (its end of the row unknown: the tail)
                 k = t.row - 1
                 others = tuple(i for i in rows[1 - k] if i != t.id)
-                if t.rear:
-                    mine = tuple(i for i in rows[k] if i != t.id) + (t.id,)
-                    est[t.id] = t.target
+                if t.phase != "line":
+                    mine = tuple(i for i in rows[k] if i != t.id)
+                    if t.rear:
+                        est[t.id] = t.target
+                    elif mine and mine[-1] in est:
+                        tx, ty = est[mine[-1]]
+                        est[t.id] = (tx - off * math.cos(s.gamma), ty - off * math.sin(s.gamma))
+                    mine = mine + (t.id,)
                 else:
                     mine = (t.id,) + tuple(i for i in rows[k] if i != t.id)
                     est[t.id] = slot_map(x, y, s.gamma, t.row, off)
@@ -465,9 +492,12 @@ class LeaderController:
             e = radio.entry(table, t.id)
             if e is not None and e[3] >= t.n:
                 continue
+            goal = None
+            if t.rear and t.id in est:
+                goal = (t.target[0] - est[t.id][0], t.target[1] - est[t.id][1])
             orders.append(radio.order(t.id, t.n, t.phase, t.row, t.style, gamma, t.phi,
                                       t.lane if t.phase == "fic" else (),
-                                      "P" if t.rear else "L", t.rear))
+                                      "P" if t.rear else "L", t.rear, goal))
         new = replace(
             s, mode=mode, seg=seg, done=done, gamma=gamma, rows=rows,
             est=tuple(sorted((i, p[0], p[1]) for i, p in est.items())),
@@ -613,8 +643,10 @@ class LeaderController:
         obstacle replaced that row, or when the object chain is long): the
         leader's cycling only ever adds guiders at the head, so waiting for
         the pusher there waits for ever. The other row's tail goes to a point
-        on side k beside the pusher, or up to one slot ahead of it (still
-        within ``push_flank`` of it), the first the map lets a lane reach:
+        on side k beside the pusher, up to one slot ahead of it or half a
+        slot behind (still within ``push_flank`` of it; behind it when an
+        obstacle just ahead will flank it once it moves), the first the map
+        lets a lane reach:
         backing out behind the formation and the pusher, crossing and coming
         in from behind (VEDF rotation gamma); or, where an obstacle just
         behind the pusher closes that way, forward along its own row's
@@ -649,7 +681,7 @@ class LeaderController:
         crossings = sorted({min(backs) - width, along(push) - width})
         ap = along(push)
         style_behind = 1 if k == 0 else -1  # the formation on its left going to row 1's side
-        for ahead in (0.0, 0.5 * off, off):
+        for ahead in (0.0, 0.5 * off, off, -0.5 * off):
             tgt = pt(ap + ahead, lateral(push) + sk * off)
             for a_cross in crossings:
                 if along(p0) < a_cross:

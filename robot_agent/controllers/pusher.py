@@ -33,9 +33,10 @@ dead ahead instead (at the start it drives up to the objects that way).
 Radio: every tick the pusher gossips its state and which of its sides are
 flanked (``radio.PUSHER`` entry); the guiders pass it on to the leader, which
 orders a guider to the unflanked side (the leader's ``rear fill``) instead of
-waiting for a pusher that cannot push.
+waiting for a pusher that cannot push. It relays the guiders' gossip too: a
+guider travelling behind the formation may have nobody else in radio reach.
 
-Uses only ``ranges`` and ``neighbours``; it reads no ``inbox``.
+Uses ``ranges``, ``neighbours`` and the gossip in ``inbox``.
 """
 
 from __future__ import annotations
@@ -58,6 +59,8 @@ class PusherState:
     mode: str
     """``stop`` or ``pushing``."""
     ticks: int
+    gossip: radio.Table = ()
+    """The team's state gossip, relayed like a guider does."""
 
 
 _SEC: dict[tuple[float, ...], tuple[tuple[int, ...], tuple[int, ...]]] = {}
@@ -141,9 +144,11 @@ class PusherController:
         mode = PUSHING if (fl and fr and not packed) else STOP_S
         ticks = state.ticks + 1 if mode == state.mode else 0
         bits = (radio.FLANK_LEFT if fl else 0) | (radio.FLANK_RIGHT if fr else 0)
-        out = (radio.gossip_payload(((radio.PUSHER, radio.CODES[mode], bits, 0, 0),), 1),)
+        own: radio.Entry = (radio.PUSHER, radio.CODES[mode], bits, 0, 0)
+        table = radio.merge_gossip(state.gossip, percept.inbox, own, g.dead_ticks)
+        out = (radio.gossip_payload(table, g.dead_ticks),)
         if mode == STOP_S:
-            return PusherState(mode, ticks), Command(0.0, 0.0), out
+            return PusherState(mode, ticks, table), Command(0.0, 0.0), out
         w = clamp(g.push_center_gain * (sl - sr), -g.push_center_max, g.push_center_max)
         obj = _object_bearing(percept.ranges, config.robot.sensor_angles, g.s_max)
         v = g.push_speed
@@ -164,4 +169,4 @@ class PusherController:
             # slow down over the last stretch before the objects are packed
             gap = lead.distance - chain_length(config) - g.push_pack_slack
             v = min(v, max(0.2 * g.push_speed, 2.0 * gap))
-        return PusherState(mode, ticks), Command(v, w), out
+        return PusherState(mode, ticks, table), Command(v, w), out

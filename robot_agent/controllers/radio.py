@@ -28,7 +28,10 @@ Payloads (msgpack-able dicts, finite numbers only, kept small):
     reference point is beside the pusher, p^P + (2r + eps) sideways (eq. (8)
     with the pusher's range-and-bearing reading in place of the leader's),
     and the guider lines up by itself at the lane's end (the leader cannot
-    see that far back to give E2G). The
+    see that far back to give E2G), at a point it then keeps by odometry:
+    where its reading of the pusher puts it on arrival, or ``goal`` (the
+    leader's estimate, an offset like the lane's) when it cannot see the
+    pusher. The
     leader repeats an order every tick until the guider's gossip
     acknowledges it; every other guider relays each order it hears, once per
     ``retry`` ticks and up to :data:`MAX_HOPS` hops.
@@ -130,7 +133,7 @@ def entry(table: Table, robot_id: str) -> Entry | None:
 
 def order(to: str, n: int, cmd: str, row: int, style: int, gamma: float,
           phi: float, lane: Sequence[tuple[float, float]] = (), ref: str = "L",
-          auto: bool = False) -> dict[str, Any]:
+          auto: bool = False, goal: tuple[float, float] | None = None) -> dict[str, Any]:
     """An order payload as the leader sends it (hop 0). ``lane`` (E1G only):
     waypoints as map-frame offsets from the receiver's position, m. ``ref``
     ``P`` and ``auto``: a rear fill (see the module docstring)."""
@@ -140,6 +143,8 @@ def order(to: str, n: int, cmd: str, row: int, style: int, gamma: float,
         p["ref"] = ref
     if auto:
         p["auto"] = True
+    if goal is not None:
+        p["goal"] = [round(float(goal[0]), 4), round(float(goal[1]), 4)]
     if lane:
         p["lane"] = [[round(float(a), 4), round(float(b), 4)] for a, b in lane]
     return p

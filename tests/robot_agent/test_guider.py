@@ -239,7 +239,22 @@ def test_rear_fill_lines_up_beside_the_pusher_at_the_lanes_end() -> None:
     pusher = Neighbour("P", 0.4, math.radians(-40))
     s, cmd, _ = c.step(s, packet(1, neighbours=[pusher]), config())
     assert s.mode == LINE and s.order_n == 9 and cmd.v >= 0.0
-    # E3G beside the pusher: p^P + (2r + eps) to its left (row 2's side)
-    at = Neighbour("P", 0.25, -math.pi / 2)
-    s, cmd, _ = c.step(s, packet(2, neighbours=[at]), config())
+    # the point is fixed where the reading put it: p^P + (2r + eps) to the
+    # pusher's left (row 2's side), kept by odometry
+    sx, sy = slot_relative(0.4, math.radians(-40), 0.0, 0.0, 2, 0.25)
+    assert s.fix is not None and math.dist(s.fix, (-0.3 + sx, sy)) < 1e-9
+    # E3G there, whatever the pusher does meanwhile
+    s = replace(s, dx=s.fix[0], dy=s.fix[1])
+    gone = Neighbour("P", 0.6, 0.0)
+    s, cmd, _ = c.step(s, packet(2, neighbours=[gone]), config())
     assert s.mode == STOP_S and s.row == 2 and (cmd.v, cmd.omega) == (0.0, 0.0)
+
+
+def test_rear_fill_prefers_the_leaders_map_checked_estimate() -> None:
+    c = GuiderController()
+    p = radio.order("G2", 9, "fic", 2, -1, 0.0, 0.0, [(-0.3, 0.0)], "P", True, (-0.2, 0.25))
+    s, _, _ = c.step(c.initial_state(config()), packet(inbox=[Message("L", p)]), config())
+    s = replace(s, dx=-0.3, dy=0.0)
+    s, _, _ = c.step(s, packet(1, neighbours=[Neighbour("P", 0.4, math.radians(-40))]),
+                     config())
+    assert s.mode == LINE and s.fix == (-0.2, 0.25)

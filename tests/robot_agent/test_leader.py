@@ -268,3 +268,23 @@ def test_never_runs_away_from_the_pusher() -> None:
     s = replace(s, push_last=(2.3 - 3.0, 1.0))
     s, cmd, _ = c.step(s, packet(1, neighbours=HEADS, inbox=[all_stopped()]), cfg)
     assert s.mode == STOP_S and cmd.v == 0.0
+
+
+def test_a_guider_taken_for_dead_and_heard_again_is_readopted() -> None:
+    # Alone behind the formation, out of everyone's radio reach for longer
+    # than dead_after, then back in reach: the leader puts it back as a tail.
+    c = LeaderController()
+    cfg = config()
+    s = c.initial_state(cfg)
+    alive = [(f"G{i}", 0, 1 if i <= 3 else 2, -1) for i in range(1, 6)]  # G6 silent
+    for k in range(60):
+        s, _, _ = c.step(s, packet(k, neighbours=HEADS, inbox=[gossip(*alive)]), cfg)
+    assert "G6" in s.dead and "G6" not in s.rows[1]
+    back = gossip(*alive, ("G6", radio.CODES["stop"], 2, -1))
+    s, _, _ = c.step(s, packet(60, neighbours=HEADS, inbox=[back]), cfg)
+    assert "G6" not in s.dead and s.rows[1][-1] == "G6"
+    # still travelling when heard again: a traveller bound for the row it names
+    s2 = replace(s, dead=("G6",), rows=(s.rows[0], s.rows[1][:-1]))
+    moving = gossip(*alive, ("G6", radio.CODES["following-in-contact"], 1, 4))
+    s2, _, _ = c.step(s2, packet(61, neighbours=HEADS, inbox=[moving]), cfg)
+    assert [(t.id, t.row, t.n) for t in s2.travellers] == [("G6", 1, 4)]
