@@ -96,8 +96,10 @@ DEFAULTS: dict[str, tuple[float, str, str]] = {
     # --- pusher (Alg. 3) ---------------------------------------------------------------
     "push_speed": (0.4, "max_speed", "choice: pushing speed; slower than the leader so the "
                    "objects stay packed, fast enough to keep up with the cycles"),
-    "push_center_gain": (1.0, "rad/s per s_max", "Alg. 3 turning, as a P law on the "
-                         "difference of the side readings (weak: a wall's gap reads as free)"),
+    "push_center_gain": (0.15, "rad/s per s_max", "Alg. 3 turning, as a P law on the "
+                         "difference of the side readings (weak: a wall's gap reads as free; "
+                         "measured: at 1.0 the e-puck pusher swerved to a row's gap while its "
+                         "guider cycled and squeezed the ball out of the chain)"),
     "push_center_max": (0.3, "rad/s", "choice: the centring turn is clipped to this; "
                         "measured: 1.25 rad/s spun the pusher round at the box's corner"),
     "push_leader_gain": (1.5, "1/s", "choice: turn towards the leader's bearing (range and "
