@@ -33,8 +33,9 @@ dead ahead instead (at the start it drives up to the objects that way).
 Radio: every tick the pusher gossips its state and which of its sides are
 flanked (``radio.PUSHER`` entry); the guiders pass it on to the leader, which
 orders a guider to the unflanked side (the leader's ``rear fill``) instead of
-waiting for a pusher that cannot push. It relays the guiders' gossip too: a
-guider travelling behind the formation may have nobody else in radio reach.
+waiting for a pusher that cannot push. It relays the guiders' gossip and the
+leader's orders too, as a guider does: a guider behind the formation may have
+nobody else in radio reach.
 
 Uses ``ranges``, ``neighbours`` and the gossip in ``inbox``.
 """
@@ -61,6 +62,8 @@ class PusherState:
     ticks: int
     gossip: radio.Table = ()
     """The team's state gossip, relayed like a guider does."""
+    relayed: tuple[tuple[int, int], ...] = ()
+    """Orders relayed recently (see ``radio.relay_orders``)."""
 
 
 _SEC: dict[tuple[float, ...], tuple[tuple[int, ...], tuple[int, ...]]] = {}
@@ -146,9 +149,11 @@ class PusherController:
         bits = (radio.FLANK_LEFT if fl else 0) | (radio.FLANK_RIGHT if fr else 0)
         own: radio.Entry = (radio.PUSHER, radio.CODES[mode], bits, 0, 0)
         table = radio.merge_gossip(state.gossip, percept.inbox, own, g.dead_ticks)
-        out = (radio.gossip_payload(table, g.dead_ticks),)
+        _, relay, relayed = radio.relay_orders(radio.PUSHER, percept.inbox, state.relayed,
+                                               percept.tick, g.retry_ticks)
+        out = (radio.gossip_payload(table, g.dead_ticks), *relay)
         if mode == STOP_S:
-            return PusherState(mode, ticks, table), Command(0.0, 0.0), out
+            return PusherState(mode, ticks, table, relayed), Command(0.0, 0.0), out
         w = clamp(g.push_center_gain * (sl - sr), -g.push_center_max, g.push_center_max)
         obj = _object_bearing(percept.ranges, config.robot.sensor_angles, g.s_max)
         v = g.push_speed
@@ -169,4 +174,4 @@ class PusherController:
             # slow down over the last stretch before the objects are packed
             gap = lead.distance - chain_length(config) - g.push_pack_slack
             v = min(v, max(0.2 * g.push_speed, 2.0 * gap))
-        return PusherState(mode, ticks, table), Command(v, w), out
+        return PusherState(mode, ticks, table, relayed), Command(v, w), out

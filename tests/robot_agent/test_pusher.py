@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
+from robot_agent.controllers import radio
 from robot_agent.controllers.pusher import PUSHING, STOP_S, PusherController, chain_length
 from robot_agent.controllers.radio import CODES, FLANK_LEFT, FLANK_RIGHT
-from robot_agent.interfaces import AgentConfig, Neighbour, SensePacket, TeamMember
+from robot_agent.interfaces import AgentConfig, Message, Neighbour, SensePacket, TeamMember
 from tests.support.robots import PAPER_ROBOT
 
 PARAMS = PAPER_ROBOT
@@ -82,3 +84,16 @@ def test_alg3_turns_towards_the_freer_side() -> None:
     _, cmd, _ = c.step(c.initial_state(CFG), packet(ring(a90=0.14, am90=0.02), [FAR_LEADER]),
                        CFG)
     assert cmd.omega > 0
+
+
+def test_pusher_relays_gossip_and_orders() -> None:
+    # A guider behind the formation may have only the pusher in radio reach.
+    c = PusherController()
+    gs = Message("G9", {"kind": "gs", "t": [["G9", CODES["following-in-contact"], 1, 4, 0]]})
+    order = Message("G3", radio.order("G9", 12, "line", 1, 1, 0.0, 0.0))
+    _, _, out = c.step(c.initial_state(CFG),
+                       replace(packet(ring(), [FAR_LEADER]), inbox=(gs, order)), CFG)
+    table = out[0]["t"]
+    assert ["G9", CODES["following-in-contact"], 1, 4, 1] in table
+    relayed = [p for p in out if p.get("kind") == "order"]
+    assert relayed and relayed[0]["to"] == "G9" and relayed[0]["hop"] == 1

@@ -39,8 +39,6 @@ def test_builtin_transport_succeeds(name: str, kill: tuple[str, float] | None) -
         assert s["final_states"][kill[0]] == "dead"
 
 
-@pytest.mark.xfail(reason="e-puck team: 8 sparse IR rays; the team does not reach the goal "
-                   "in 900 s", strict=False)
 def test_epuck_experiment() -> None:
     s = run_inproc(load_scenario("paper-epuck-experiment"))
     assert s["success"] and not s["escaped"] and s["robot_obstacle_contacts"] == 0
