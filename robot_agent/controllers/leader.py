@@ -106,6 +106,11 @@ class Traveller:
     row as the tail."""
     target: Point = (0.0, 0.0)
     """Rear fill: the map point beside the pusher it was sent to."""
+    seen: Point | None = None
+    """Where the leader last saw it (range and bearing), map frame."""
+    still: int = 0
+    """Ticks the leader has seen it stand still (at its lane's end, short of
+    the lining-up reach because the leader moved on after the order)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -473,7 +478,15 @@ class LeaderController:
                     px = x + n.distance * math.cos(th + n.bearing)
                     py = y + n.distance * math.sin(th + n.bearing)
                     sx, sy = slot_map(x, y, gamma, t.row, off)
-                    if math.hypot(px - sx, py - sy) < g.lineup_order:
+                    moved = t.seen is None or math.hypot(px - t.seen[0], py - t.seen[1]) \
+                        > 0.05 * g.r
+                    t = replace(t, seen=(px, py), still=0 if moved else t.still + 1)
+                    reach = g.lineup_order
+                    if t.still > g.dead_ticks:
+                        # holding at the end of a lane planned before the leader
+                        # moved on: the field brings it in from a little further
+                        reach = 2.0 * g.lineup_order
+                    if math.hypot(px - sx, py - sy) < reach:
                         phi = self._choose_phi(smap, sx, sy, px, py, gamma, t.row, g)
                         phis[t.row - 1] = phi
                         t = replace(t, phase="line", n=next_n, phi=phi)

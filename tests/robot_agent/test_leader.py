@@ -288,3 +288,21 @@ def test_a_guider_taken_for_dead_and_heard_again_is_readopted() -> None:
     moving = gossip(*alive, ("G6", radio.CODES["following-in-contact"], 1, 4))
     s2, _, _ = c.step(s2, packet(61, neighbours=HEADS, inbox=[moving]), cfg)
     assert [(t.id, t.row, t.n) for t in s2.travellers] == [("G6", 1, 4)]
+
+
+def test_a_traveller_holding_short_of_the_reach_gets_e2g_after_dead_after() -> None:
+    # The leader moved on after the E1G order, so the lane ends 0.5 m from
+    # the new p2, beyond lineup_order (0.35 m): once the leader has seen it
+    # stand there for dead_after it orders lining-up anyway.
+    c = LeaderController()
+    cfg = config()
+    s, _, _ = c.step(c.initial_state(cfg), packet(neighbours=[HEADS[0]]), cfg)
+    s = replace(s, travellers=(Traveller("G6", 2, -1, "fic", 5, 0.0, 0),), next_n=6)
+    held = Neighbour("G6", math.hypot(0.4, 0.55), math.atan2(0.55, -0.4))
+    ack = gossip(("G6", radio.CODES["following-in-contact"], 2, 5))
+    cmds = []
+    for k in range(1, 45):
+        s, _, out = c.step(s, packet(k, neighbours=[HEADS[0], held], inbox=[ack]), cfg)
+        cmds.append([o["cmd"] for o in orders(out) if o["to"] == "G6"])
+    assert all("line" not in c for c in cmds[:40])
+    assert any("line" in c for c in cmds[40:])
