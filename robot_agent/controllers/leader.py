@@ -286,8 +286,11 @@ class LeaderController:
             offs.append(acc)
             acc += ro
         final_offset = sum(offs) / len(offs) if offs else 0.0
+        # an obstacle in a row's lane but beyond the pusher's side rays from the
+        # path: run next to it, so that it walls the corridor where it is sensed
+        band = (g.r + 0.9 * g.s_max, 3 * g.r + g.eps)
         path = planner.plan(smap, (x, y), big + g.plan_clear, g.plan_wall, big + g.plan_clear,
-                            final_offset)
+                            final_offset, band, 2 * (2 * g.r + g.eps))
         gamma = math.atan2(path[1][1] - path[0][1], path[1][0] - path[0][0]) \
             if len(path) > 1 else th
         return replace(s, path=path, seg=0, gamma=gamma, est=tuple(sorted(est)))

@@ -172,9 +172,76 @@ def _visibility(start: Point, goal: Point, polys: Sequence[Poly], lo: Point, hi:
     return path
 
 
+def hug(smap: StaticMap, path: Sequence[Point], band: tuple[float, float], target: float,
+        lead: float, obstacle_clear: float, wall_clear: float) -> list[Point]:
+    """``path`` pulled sideways towards obstacles that lie nearly beside it.
+
+    An obstacle wholly on one side of a leg, overlapping it along the leg,
+    whose nearest point is between ``band[0]`` and ``band[1]`` from the leg's
+    line (in the row's lane, but beyond what the pusher's side rays reach
+    from the path) gets the leg bent to run ``target`` from it along its
+    length, with ramps ``lead`` long before and after: the obstacle then
+    walls the corridor where the leader and the pusher can sense it (the
+    paper's preference for running next to obstacles). A bend that would
+    come nearer than ``obstacle_clear`` to an obstacle, or ``wall_clear`` to
+    a wall, or that meets another on the other side, is not made."""
+    out: list[Point] = [path[0]]
+    for i in range(len(path) - 1):
+        ax, ay = path[i]
+        bx, by = path[i + 1]
+        L = math.hypot(bx - ax, by - ay)
+        if L < 1e-9:
+            out.append((bx, by))
+            continue
+        ux, uy = (bx - ax) / L, (by - ay) / L
+        nx, ny = -uy, ux
+        bends: list[tuple[float, float, float]] = []  # (s0, s1, lateral shift)
+        for poly in smap.obstacles:
+            lats = [(vx - ax) * nx + (vy - ay) * ny for vx, vy in poly]
+            alongs = [(vx - ax) * ux + (vy - ay) * uy for vx, vy in poly]
+            if min(lats) > 0:
+                d, side = min(lats), 1.0
+            elif max(lats) < 0:
+                d, side = -max(lats), -1.0
+            else:
+                continue
+            s0, s1 = max(0.0, min(alongs)), min(L, max(alongs))
+            if s1 <= s0 or not (band[0] < d <= band[1]):
+                continue
+            bends.append((s0, s1, side * (d - target)))
+        bends.sort()
+        pts: list[tuple[float, float]] = []  # (along, lateral)
+        last = 0.0
+        ok = True
+        for j, (s0, s1, sh) in enumerate(bends):
+            if j and (s0 - lead < last or (bends[j - 1][2] > 0) != (sh > 0)):
+                if s0 - lead < last and (bends[j - 1][2] > 0) != (sh > 0):
+                    ok = False
+                    break
+            r0, r1 = max(last, s0 - lead), min(L, s1 + lead)
+            pts += [(r0, 0.0), (s0, sh), (s1, sh), (r1, 0.0)]
+            last = r1
+        if ok and bends:
+            cand = [(ax + a * ux + lat * nx, ay + a * uy + lat * ny) for a, lat in pts]
+            seq = [out[-1], *cand, (bx, by)]
+            step = 0.5 * min(target, 0.05) if target > 0 else 0.02
+            good = all(segment_clearance(smap, seq[k], seq[k + 1], step) >= 0.99 * min(
+                obstacle_clear, wall_clear) for k in range(len(seq) - 1))
+            if good:
+                out.extend(p for p in cand if math.hypot(p[0] - out[-1][0], p[1] - out[-1][1])
+                           > 1e-6)
+        out.append((bx, by))
+    return out
+
+
 def plan(smap: StaticMap, start: Point, obstacle_clear: float, wall_clear: float,
-         min_wall_clear: float, final_offset: float) -> tuple[Point, ...]:
+         min_wall_clear: float, final_offset: float,
+         hug_band: tuple[float, float] | None = None, hug_lead: float = 0.5
+         ) -> tuple[Point, ...]:
     """Waypoints from ``start`` to the goal, then ``final_offset`` m beyond it.
+
+    ``hug_band``: see :func:`hug` (the path then runs ``obstacle_clear`` from
+    an obstacle whose nearest point lies within the band from it).
 
     The final extension puts the leader where the chain of objects behind it
     is centred on the goal. Wall clearance ``wall_clear`` is tried first, then
@@ -193,6 +260,9 @@ def plan(smap: StaticMap, start: Point, obstacle_clear: float, wall_clear: float
             break
     if path is None:
         path = [start, goal]
+    elif hug_band is not None:
+        path = hug(smap, path, hug_band, obstacle_clear, hug_lead, obstacle_clear,
+                   min_wall_clear)
     # Extend beyond the goal along the last leg, as far as clearance allows.
     ax, ay = path[-2]
     bx, by = path[-1]

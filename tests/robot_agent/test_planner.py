@@ -52,3 +52,35 @@ def test_project_and_point_at() -> None:
     assert seg == 1 and math.isclose(along, 1.5) and math.isclose(rem, 0.5)
     x, y, h = planner.point_at(path, 1.25)
     assert math.isclose(x, 1.0) and math.isclose(y, 0.25) and math.isclose(h, math.pi / 2)
+
+
+def _box(x0: float, y0: float, x1: float, y1: float) -> tuple[tuple[float, float], ...]:
+    return ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
+
+
+def test_path_is_pulled_next_to_an_obstacle_just_beyond_the_pushers_rays() -> None:
+    # The box's top edge is 0.25 m below the straight path: in the right row's
+    # lane, but 0.15 m from the pusher's surface, where its rays see nothing.
+    band = (0.235, 0.35)
+    m = StaticMap((7.0, 2.0), (_box(2.6, 0.15, 3.4, 0.75),), (6.3, 1.0), 0.4)
+    path = planner.plan(m, (2.3, 1.0), 0.19, 0.35, 0.19, 0.0, band, 0.5)
+    beside = [p for p in path if 2.6 <= p[0] <= 3.4]
+    assert beside and all(math.isclose(p[1], 0.75 + 0.19) for p in beside)
+    assert planner.segment_clearance(m, path[0], path[1], 0.01) >= 0.19 * 0.99
+    assert path[-1] == (6.3, 1.0)
+
+
+def test_path_is_not_bent_for_an_obstacle_already_sensed_or_out_of_the_lane() -> None:
+    band = (0.235, 0.35)
+    for box in (_box(2.45, 0.15, 3.45, 0.8), _box(2.6, 0.15, 3.4, 0.5)):  # 0.2 m and 0.5 m
+        m = StaticMap((7.0, 2.0), (box,), (6.3, 1.0), 0.4)
+        path = planner.plan(m, (2.3, 1.0), 0.19, 0.35, 0.19, 0.0, band, 0.5)
+        assert all(abs(p[1] - 1.0) < 0.01 for p in path), path
+
+
+def test_no_bend_towards_two_obstacles_on_opposite_sides_that_overlap() -> None:
+    band = (0.235, 0.35)
+    m = StaticMap((7.0, 2.0), (_box(2.6, 0.15, 3.4, 0.75), _box(3.6, 1.25, 4.4, 1.85)),
+                  (6.3, 1.0), 0.4)
+    path = planner.plan(m, (2.3, 1.0), 0.19, 0.35, 0.19, 0.0, band, 0.5)
+    assert path == ((2.3, 1.0), (6.3, 1.0))
