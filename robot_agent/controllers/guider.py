@@ -121,7 +121,8 @@ class GuiderState:
     rear fill, out of the leader's sight)."""
     goal: tuple[float, float] | None = None
     """Rear fill: the point to line up at, in the lane's odometry offsets (the
-    order's estimate; replaced by the pusher's reading when it is seen)."""
+    leader's map-checked estimate; the pusher's reading is used only when the
+    order carries none)."""
     fix: tuple[float, float] | None = None
     """Lining up at a fixed point (odometry offsets) instead of at a moving
     robot's reading: a rear fill stands where the pusher was when it arrived,
@@ -426,8 +427,10 @@ class GuiderController:
                              if isinstance(p, list) and len(p) == 2)
                 ref = "P" if o.get("ref") == "P" else "L"
                 raw_goal = o.get("goal")
-                goal = (float(raw_goal[0]), float(raw_goal[1])) \
-                    if isinstance(raw_goal, list) and len(raw_goal) == 2 else None
+                goal = None
+                if isinstance(raw_goal, list) and len(raw_goal) == 2 \
+                        and all(isinstance(v, (int, float)) for v in raw_goal):
+                    goal = (float(raw_goal[0]), float(raw_goal[1]))
                 s = replace(s, mode=FIC, style=int(o["style"]), target_row=int(o["row"]),
                             gamma=float(o["gamma"]), phi=float(o["phi"]), order_n=n, ticks=0,
                             lost=-1 if lane else ALIGN, lane=lane, wp=0, dx=0.0, dy=0.0,

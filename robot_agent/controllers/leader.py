@@ -64,7 +64,24 @@ field's frame (so it slides in along its field line without looping round).
 Faulty guiders (section V-B): every guider gossips its state; an entry not
 refreshed for ``dead_after`` is a dead guider. The leader drops it from its
 rows and from the travellers and orders the next tail instead; its body,
-still standing, is a wall like any obstacle.
+still standing, is a wall like any obstacle. A guider taken for dead whose
+gossip comes back (it was only out of radio reach, alone behind the
+formation) is re-adopted: as its row's tail if it stands, else as a
+traveller bound for the row its gossip names.
+
+Rear fill (not in the paper). The pusher gossips which of its sides are
+flanked. When it stands with a side free and the model's row on that side
+ends ahead of it, cycling at the front would never bring a guider there:
+the leader orders the other row's tail (that row longer by two or more) to
+a point beside the pusher that the map leaves clear, by a lane round the
+back or round the front (:meth:`LeaderController._pick_rear`); the guider
+lines up there by itself and joins the row as its tail. While none is
+possible the leader may cycle on, but never more than the object chain,
+``lead_wait`` and one row's length ahead of the pusher (E2L then).
+
+A traveller the leader has seen standing still for ``dead_after`` short of
+the lining-up reach (its lane ended at a slot the leader has since moved on
+from) gets E2G from twice that reach.
 """
 
 from __future__ import annotations

@@ -37,7 +37,8 @@ Payloads (msgpack-able dicts, finite numbers only, kept small):
     ``retry`` ticks and up to :data:`MAX_HOPS` hops.
 
 ``{"kind": "gs", "t": [[id, code, row, n, age], ...]}``
-    State gossip: each guider's FSM state code (:data:`CODES`), current row,
+    State gossip: each guider's FSM state code (:data:`CODES`), current row
+    (while it travels: the row it is bound for),
     the number of the last order it executed, and the entry's age in ticks
     (0 from the robot itself, +1 per hop and per tick). The leader learns the
     team's states (Alg. 4's "all guiders stop") and who is alive (a killed
