@@ -75,9 +75,15 @@ ends ahead of it, cycling at the front would never bring a guider there:
 the leader orders the other row's tail (that row longer by two or more) to
 a point beside the pusher that the map leaves clear, by a lane round the
 back or round the front (:meth:`LeaderController._pick_rear`); the guider
-lines up there by itself and joins the row as its tail. While none is
-possible the leader may cycle on, but never more than the object chain,
-``lead_wait`` and one row's length ahead of the pusher (E2L then).
+lines up there by itself and joins the row as its tail. If neither lane is
+clear, a guider of the other row standing behind the pusher crosses the
+empty corridor behind it. While a rear fill is possible there is no E1L,
+even with the pusher within ``lead_wait``: moving on would only leave it
+further behind. Rear fills are ordered at the path's end too. With no word
+from the pusher (nobody relays between it and the rows ahead) the model's
+guess of its free side stands in. While no rear fill is possible the leader
+may cycle on, but never more than the object chain, ``lead_wait`` and one
+row's length ahead of the pusher (E2L then).
 
 A traveller the leader has seen standing still for ``dead_after`` short of
 the lining-up reach (its lane ended at a slot the leader has since moved on
@@ -434,28 +440,46 @@ class LeaderController:
             want_rear = 0 if not p_flank[0] else 1
             if not p_flank[0] and not p_flank[1] and len(rows[1]) < len(rows[0]):
                 want_rear = 1
+        elif p_flank is None and push_last is not None \
+                and not self._pusher_near(percept, config, g):
+            # no word from the pusher (nobody relays between it and the rows
+            # ahead): the model's guess of its free side
+            want_rear = self._model_free_side(rows, est, push_last, gamma, config, g)
         rear_busy = any(t.rear for t in travellers)
         if mode == MOVE and push_last is not None and \
                 math.hypot(x - push_last[0], y - push_last[1]) > self._reach(rows, config, g):
             mode = STOP_S  # never run away from the objects it leads
+        rear_pick = None
+        if mode == STOP_S and want_rear is not None and push_last is not None \
+                and not rear_busy:
+            rear_pick = self._pick_rear(rows, est, want_rear, push_last, x, y, gamma,
+                                        config.static_map, g)
         if mode == STOP_S and not done and guard[0] and guard[1] \
                 and not any(t.phase == "line" for t in travellers) and not rear_busy \
+                and rear_pick is None \
                 and (self._pusher_near(percept, config, g)
-                     or (self._pusher_unflanked(rows, est, push_last, x, y, gamma, config, g)
-                         and (want_rear is None or push_last is None
-                              or self._pick_rear(rows, est, want_rear, push_last, x, y,
-                                                 gamma, config.static_map, g) is None))):
+                     or self._pusher_unflanked(rows, est, push_last, x, y, gamma, config, g)):
             mode = MOVE  # E1L
         # --- Algorithm 4 (orders), only in stop
         next_n = s.next_n
         phis = list(s.phis)
         smap = config.static_map
+        alive_guiders = [a for a in table if a[0] not in dead_t and a[0] != radio.PUSHER]
+        all_stop = all(a[1] == radio.CODES["stop"] for a in alive_guiders)
+        if mode == STOP_S and done and not travellers and all_stop and rear_pick is not None \
+                and want_rear is not None:
+            # at the path's end with the objects still short of the goal: the
+            # pusher may still need a guider beside it
+            gid, style, lane, tgt = rear_pick
+            from_behind = style == (1 if want_rear == 0 else -1)
+            travellers.append(Traveller(gid, want_rear + 1, style, "fic", next_n,
+                                        wrap(gamma if from_behind else gamma + math.pi), tick,
+                                        lane, True, tgt))
+            next_n += 1
         if mode == STOP_S and not done:
-            alive_guiders = [a for a in table if a[0] not in dead_t and a[0] != radio.PUSHER]
-            all_stop = all(a[1] == radio.CODES["stop"] for a in alive_guiders)
             if not travellers and all_stop and guard[0] and guard[1] \
                     and want_rear is not None and push_last is not None:
-                rp = self._pick_rear(rows, est, want_rear, push_last, x, y, gamma, smap, g)
+                rp = rear_pick
                 if rp is not None:
                     gid, style, lane, tgt = rp
                     from_behind = style == (1 if want_rear == 0 else -1)
@@ -576,6 +600,15 @@ class LeaderController:
             return False
         if math.hypot(x - push[0], y - push[1]) > LeaderController._reach(rows, config, g):
             return False
+        return LeaderController._model_free_side(rows, est, push, gamma, config, g) is not None
+
+    @staticmethod
+    def _model_free_side(rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
+                         push: Point, gamma: float, config: AgentConfig, g: Gains
+                         ) -> int | None:
+        """The first side (0: row 1's) on which, by the model, no guider of that
+        row stands within ``push_flank`` of the pusher and the map has no
+        obstacle; None if both are flanked."""
         off = 2 * g.r + g.eps
         for k in (0, 1):
             sk = _row_sign(k + 1)
@@ -587,8 +620,8 @@ class LeaderController:
             smap = config.static_map
             if smap is not None and planner.clearance(smap, fx, fy) < g.r + g.s_max:
                 continue
-            return True
-        return False
+            return k
+        return None
 
     def _beacon(self, s: LeaderState) -> Payload:
         line = [t for t in s.travellers if t.phase == "line"]
@@ -684,8 +717,10 @@ class LeaderController:
         in from behind (VEDF rotation gamma); or, where an obstacle just
         behind the pusher closes that way, forward along its own row's
         outside, round the leader's front and back along side k's outside,
-        coming in from ahead (rotation gamma + pi). Only taken from a row
-        longer than row k by two or more, and never its head."""
+        coming in from ahead (rotation gamma + pi). Failing both, the guider
+        of the other row nearest behind the pusher crosses the corridor
+        behind it. Only taken from a row longer than row k by two or more,
+        and never its head."""
         other = 1 - k
         theirs = [i for i in rows[other] if i in est]
         mine = [i for i in rows[k] if i in est]
@@ -734,6 +769,20 @@ class LeaderController:
             if smap is None or _lane_clear(smap, [*pts, tgt], need, 0.5 * g.r):
                 lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
                 return gid, style, lane, tgt
+        # No lane for the tail (an obstacle behind the formation and another
+        # ahead): a guider of the other row standing behind the pusher walls
+        # nothing there; the nearest one crosses the empty corridor behind
+        # the pusher, straight to side k, and comes in from behind.
+        behind = sorted((i for i in theirs[1:-1] if along(est[i]) <= ap - width),
+                        key=lambda i: -along(est[i]))
+        for gid in behind:
+            p0 = est[gid]
+            for ahead in (0.0, 0.5 * off, off, -0.5 * off):
+                tgt = pt(ap + ahead, lateral(push) + sk * off)
+                pts = [p0, pt(along(p0), lateral(tgt)), pt(along(tgt) - width, lateral(tgt))]
+                if smap is None or _lane_clear(smap, [*pts, tgt], need, 0.5 * g.r):
+                    lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
+                    return gid, style_behind, lane, tgt
         return None
 
     def _pick(self, rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],

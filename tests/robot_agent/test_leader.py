@@ -306,3 +306,25 @@ def test_a_traveller_holding_short_of_the_reach_gets_e2g_after_dead_after() -> N
         cmds.append([o["cmd"] for o in orders(out) if o["to"] == "G6"])
     assert all("line" not in c for c in cmds[:40])
     assert any("line" in c for c in cmds[40:])
+
+
+def test_no_e1l_away_from_a_near_pusher_a_rear_fill_can_flank() -> None:
+    # The pusher is within lead_wait (E1L's pusher guard holds) but stands,
+    # its left free, and row 1 can spare a guider: moving on would leave it
+    # further behind, so the leader stays and orders the rear fill first.
+    c = LeaderController()
+    cfg = config()
+    s = c.initial_state(cfg)
+    s = replace(s, rows=(("G1", "G2", "G3", "G5"), ("G4",)))
+    s, _, _ = c.step(s, packet(neighbours=[*HEADS, PUSHER]), cfg)
+    s = replace(s, mode=STOP_S)
+    est = dict((i, (px, py)) for i, px, py in s.est)
+    est["G5"] = (2.3 - 3 * 0.25, 0.75)
+    s = replace(s, est=tuple(sorted((i, p[0], p[1]) for i, p in est.items())))
+    push = Message("G2", {"kind": "gs", "t": [["P", radio.CODES["stop"], radio.FLANK_RIGHT,
+                                               0, 0]]})
+    s, cmd, out = c.step(s, packet(1, neighbours=[*HEADS, PUSHER],
+                                   inbox=[all_stopped(), push]), cfg)
+    assert s.mode == STOP_S and cmd.v == 0.0
+    o = orders(out)
+    assert len(o) == 1 and o[0]["to"] == "G5" and o[0].get("ref") == "P"

@@ -26,9 +26,9 @@ LAYOUTS = Path(__file__).parent / "layouts"
         "round the formation reaches the right slot once the leader nears the second box, "
         "and the guiders behind it cannot pass it", strict=True)),
     pytest.param("alternating-wide", marks=pytest.mark.xfail(
-        reason="the path runs next to both boxes, but beside the second one the pusher's "
-        "right side is free: the row that could fill it is stranded behind that box with no "
-        "lane out, the leader cycles on, and the stranded row drops out of radio reach",
+        reason="the path runs next to both boxes; beside the second one the pusher's right "
+        "side comes free after the leader has moved on, the row that could fill it is "
+        "stranded behind that box, out of radio reach and taken for dead",
         strict=True)),
 ])
 def test_layout_is_transported(name: str) -> None:
