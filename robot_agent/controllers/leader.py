@@ -466,10 +466,10 @@ class LeaderController:
         smap = config.static_map
         alive_guiders = [a for a in table if a[0] not in dead_t and a[0] != radio.PUSHER]
         all_stop = all(a[1] == radio.CODES["stop"] for a in alive_guiders)
-        if mode == STOP_S and done and not travellers and all_stop and rear_pick is not None \
-                and want_rear is not None:
-            # at the path's end with the objects still short of the goal: the
-            # pusher may still need a guider beside it
+        if mode == STOP_S and not travellers and all_stop and rear_pick is not None \
+                and want_rear is not None and (done or (guard[0] and guard[1])):
+            # a rear fill; at the path's end too, with the objects still short
+            # of the goal: the pusher may still need a guider beside it
             gid, style, lane, tgt = rear_pick
             from_behind = style == (1 if want_rear == 0 else -1)
             travellers.append(Traveller(gid, want_rear + 1, style, "fic", next_n,
@@ -477,16 +477,6 @@ class LeaderController:
                                         lane, True, tgt))
             next_n += 1
         if mode == STOP_S and not done:
-            if not travellers and all_stop and guard[0] and guard[1] \
-                    and want_rear is not None and push_last is not None:
-                rp = rear_pick
-                if rp is not None:
-                    gid, style, lane, tgt = rp
-                    from_behind = style == (1 if want_rear == 0 else -1)
-                    phi_r = wrap(gamma if from_behind else gamma + math.pi)
-                    travellers.append(Traveller(gid, want_rear + 1, style, "fic", next_n,
-                                                phi_r, tick, lane, True, tgt))
-                    next_n += 1
             if not travellers and all_stop:
                 busy: set[str] = set()
                 lanes: set[int] = set()
