@@ -237,6 +237,12 @@ def side_guards(percept: SensePacket, theta: float, gamma: float, config: AgentC
     return guard, (robot[0], robot[1]), (rem[0], rem[1]), (obst[0], obst[1])
 
 
+def _behind(est: dict[str, Point], tail: str, gamma: float, off: float) -> Point:
+    """One slot (``off``) behind ``tail``'s estimated position along gamma."""
+    tx, ty = est[tail]
+    return (tx - off * math.cos(gamma), ty - off * math.sin(gamma))
+
+
 def _lane_clear(smap: StaticMap, pts: Sequence[Point], need: float, step: float) -> bool:
     for i in range(len(pts) - 1):
         if planner.segment_clearance(smap, pts[i], pts[i + 1], step) < need:
@@ -353,8 +359,7 @@ class LeaderController:
                 continue
             if rv[1] == radio.CODES["stop"]:
                 if rows[k] and rows[k][-1] in est:
-                    tx, ty = est[rows[k][-1]]
-                    est[rv[0]] = (tx - off * math.cos(s.gamma), ty - off * math.sin(s.gamma))
+                    est[rv[0]] = _behind(est, rows[k][-1], s.gamma, off)
                 else:
                     est[rv[0]] = slot_map(x, y, s.gamma, k + 1, off)
                 mine = (*rows[k], rv[0])
@@ -377,8 +382,7 @@ class LeaderController:
                     if t.rear:
                         est[t.id] = t.target
                     elif mine and mine[-1] in est:
-                        tx, ty = est[mine[-1]]
-                        est[t.id] = (tx - off * math.cos(s.gamma), ty - off * math.sin(s.gamma))
+                        est[t.id] = _behind(est, mine[-1], s.gamma, off)
                     mine = mine + (t.id,)
                 else:
                     mine = (t.id,) + tuple(i for i in rows[k] if i != t.id)

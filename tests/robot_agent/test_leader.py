@@ -225,6 +225,20 @@ def test_a_tail_bound_for_its_own_slot_may_chase_a_front_crosser_in_its_lane() -
     assert second is not None and second[0] == "G5" and second[1] == -1
 
 
+#: The pusher's gossip: it stands, its right side flanked, its left free.
+LEFT_FREE = Message("G2", {"kind": "gs", "t": [["P", radio.CODES["stop"], radio.FLANK_RIGHT,
+                                                0, 0]]})
+
+
+def _left_row_short(c: LeaderController, cfg: AgentConfig, pusher: Neighbour) -> Any:
+    """The leader in stop with rows of 4 and 1 (row 1's tail G5 three slots back)."""
+    s = replace(c.initial_state(cfg), rows=(("G1", "G2", "G3", "G5"), ("G4",)))
+    s, _, _ = c.step(s, packet(neighbours=[*HEADS, pusher]), cfg)
+    est = dict((i, (px, py)) for i, px, py in s.est)
+    est["G5"] = (2.3 - 3 * 0.25, 0.75)
+    return replace(s, mode=STOP_S, est=tuple(sorted((i, p[0], p[1]) for i, p in est.items())))
+
+
 def test_pusher_gossip_of_a_free_side_brings_a_rear_fill() -> None:
     # Rows 1 and 2 hold 4 and 1 guiders (after an obstacle replaced row 2):
     # the pusher, 1.2 m back and out of the leader's range-and-bearing reach,
@@ -233,16 +247,10 @@ def test_pusher_gossip_of_a_free_side_brings_a_rear_fill() -> None:
     # it, lining up on the pusher's reading (ref P) by itself at the lane's end.
     c = LeaderController()
     cfg = config()
-    s0 = c.initial_state(cfg)
-    s0 = replace(s0, rows=(("G1", "G2", "G3", "G5"), ("G4",)))
-    s, _, _ = c.step(s0, packet(neighbours=[*HEADS, Neighbour("P", 0.95, math.pi)]), cfg)
-    s = replace(s, mode=STOP_S, push_last=(2.3 - 1.2, 1.0))
+    s = _left_row_short(c, cfg, Neighbour("P", 0.95, math.pi))
+    s = replace(s, push_last=(2.3 - 1.2, 1.0))
     est = dict((i, (px, py)) for i, px, py in s.est)
-    est["G5"] = (2.3 - 3 * 0.25, 0.75)
-    s = replace(s, est=tuple(sorted((i, p[0], p[1]) for i, p in est.items())))
-    push = Message("G2", {"kind": "gs", "t": [["P", radio.CODES["stop"], radio.FLANK_RIGHT,
-                                               0, 0]]})
-    s, cmd, out = c.step(s, packet(1, neighbours=HEADS, inbox=[all_stopped(), push]), cfg)
+    s, cmd, out = c.step(s, packet(1, neighbours=HEADS, inbox=[all_stopped(), LEFT_FREE]), cfg)
     assert s.mode == STOP_S and cmd.v == 0.0
     o = orders(out)
     assert len(o) == 1 and o[0]["to"] == "G5" and o[0]["row"] == 2
@@ -314,17 +322,9 @@ def test_no_e1l_away_from_a_near_pusher_a_rear_fill_can_flank() -> None:
     # further behind, so the leader stays and orders the rear fill first.
     c = LeaderController()
     cfg = config()
-    s = c.initial_state(cfg)
-    s = replace(s, rows=(("G1", "G2", "G3", "G5"), ("G4",)))
-    s, _, _ = c.step(s, packet(neighbours=[*HEADS, PUSHER]), cfg)
-    s = replace(s, mode=STOP_S)
-    est = dict((i, (px, py)) for i, px, py in s.est)
-    est["G5"] = (2.3 - 3 * 0.25, 0.75)
-    s = replace(s, est=tuple(sorted((i, p[0], p[1]) for i, p in est.items())))
-    push = Message("G2", {"kind": "gs", "t": [["P", radio.CODES["stop"], radio.FLANK_RIGHT,
-                                               0, 0]]})
+    s = _left_row_short(c, cfg, PUSHER)
     s, cmd, out = c.step(s, packet(1, neighbours=[*HEADS, PUSHER],
-                                   inbox=[all_stopped(), push]), cfg)
+                                   inbox=[all_stopped(), LEFT_FREE]), cfg)
     assert s.mode == STOP_S and cmd.v == 0.0
     o = orders(out)
     assert len(o) == 1 and o[0]["to"] == "G5" and o[0].get("ref") == "P"
