@@ -641,16 +641,21 @@ class LeaderController:
 
     def _lane(self, rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
               gid: str, style: int, row: int, x: float, y: float, gamma: float,
-              push: Point | None, g: Gains) -> tuple[Point, ...]:
+              push: Point | None, g: Gains, corridor: bool = False) -> tuple[Point, ...]:
         """The route for ``gid`` to row ``row``'s slot along lane ``style``, on the model.
 
         Lane row j (1 for style +1, 2 for -1). A guider of row j steps out
         sideways and runs along row j's outside; one of the other row first
         backs out behind the formation (behind both tails and the pusher) and
-        crosses to row j's outside. At the head it ends beside the slot,
-        outside (its own row: lining-up comes in from outside), or goes round
-        the leader's front and ends ahead of the other row's slot. Offsets
-        from ``est[gid]``, map frame."""
+        crosses to row j's outside. With ``corridor`` (a guider of the other
+        row standing behind the pusher, where an obstacle behind the formation
+        closes the way round the back: boxes on alternating sides) it instead
+        steps into the empty corridor behind the pusher, runs up it and
+        crosses just behind the pusher and row j's tail. At the head it ends
+        beside the slot, outside (its own row: lining-up comes in from
+        outside), or goes round the leader's front and ends ahead of the
+        other row's slot. Offsets from ``est[gid]``, map frame; empty if the
+        corridor route does not apply."""
         if gid not in est:
             return ()
         j = 1 if style > 0 else 2
@@ -673,6 +678,35 @@ class LeaderController:
         pts: list[Point] = []
         if gid in rows[j - 1]:
             pts.extend(_outside_lane(rows, est, j, width, gid, gamma))
+        elif corridor:
+            if push is None:
+                return ()
+            # in the corridor's own frame: the path may bend between the
+            # guider and the leader, so the leader's gamma is not its axis
+            own = rows[2 - j]
+            ahead = [i for i in own if i in est and i != gid]
+            nxt = min(ahead, key=lambda i: math.hypot(est[i][0] - p0[0], est[i][1] - p0[1]),
+                      default=None)
+            h = gamma if nxt is None else math.atan2(est[nxt][1] - p0[1], est[nxt][0] - p0[0])
+            if math.cos(h - gamma) < 0:
+                h += math.pi
+            si = -_row_sign(3 - j)  # from the guider's row towards the corridor
+            entry = (p0[0] + off * math.cos(h + si * 0.5 * math.pi),
+                     p0[1] + off * math.sin(h + si * 0.5 * math.pi))
+            cu = math.atan2(push[1] - entry[1], push[0] - entry[0])
+            cx, cy = math.cos(cu), math.sin(cu)
+            tails = [est[i] for i in rows[j - 1][-1:] if i in est]
+            back = width + max([0.0] + [((push[0] - tx) * cx + (push[1] - ty) * cy)
+                                        for tx, ty in tails])
+            reach = (push[0] - entry[0]) * cx + (push[1] - entry[1]) * cy - back
+            if reach < 0:
+                return ()
+            c = (entry[0] + reach * cx, entry[1] + reach * cy)
+            out = off + width  # row j's outside, from the corridor's centre
+            pts.append(entry)
+            pts.append(c)
+            pts.append((c[0] + sj * out * -cy, c[1] + sj * out * cx))
+            pts.extend(_outside_lane(rows, est, j, width, None, gamma))
         else:
             backs = [along(est[i]) for k in (0, 1) for i in rows[k][-1:] if i in est]
             backs.append(along(p0))
@@ -812,13 +846,16 @@ class LeaderController:
             if crosses and 0 in used:
                 continue  # one crossing of the leader's front at a time
             seen.add((gid, style))
-            lane = self._lane(rows, est, gid, style, row, x, y, gamma, push, g)
-            if smap is not None:
-                p0 = est[gid]
-                pts = [p0, *((p0[0] + a, p0[1] + b) for a, b in lane)]
-                if not _lane_clear(smap, pts, need, 0.5 * g.r):
+            for corridor in (False, True):
+                lane = self._lane(rows, est, gid, style, row, x, y, gamma, push, g, corridor)
+                if not lane:
                     continue
-            return gid, style, lane
+                if smap is not None:
+                    p0 = est[gid]
+                    pts = [p0, *((p0[0] + a, p0[1] + b) for a, b in lane)]
+                    if not _lane_clear(smap, pts, need, 0.5 * g.r):
+                        continue
+                return gid, style, lane
         return None
 
     def _candidates(self, rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],

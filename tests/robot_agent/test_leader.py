@@ -328,3 +328,39 @@ def test_no_e1l_away_from_a_near_pusher_a_rear_fill_can_flank() -> None:
     assert s.mode == STOP_S and cmd.v == 0.0
     o = orders(out)
     assert len(o) == 1 and o[0]["to"] == "G5" and o[0].get("ref") == "P"
+
+
+def test_stranded_guider_runs_up_the_corridor_behind_the_pusher_when_a_box_closes_the_back(
+) -> None:
+    # Boxes on alternating sides: row 2 (left) ends at a box ahead of it, and a
+    # first box behind, on row 1's side, closes the way round the back of the
+    # formation. Row 2's tail steps into the empty corridor behind the pusher,
+    # runs up it and crosses behind the pusher and row 1's tail to row 1's
+    # outside; every leg keeps clear of both boxes.
+    from robot_agent.controllers.leader import _lane_clear
+    from robot_agent.params import gains as _gains
+
+    back_box = ((2.6, 0.15), (3.4, 0.15), (3.4, 0.75), (2.6, 0.75))
+    front_box = ((4.9, 1.25), (5.7, 1.25), (5.7, 1.85), (4.9, 1.85))
+    smap = StaticMap(size=(7.0, 2.0), obstacles=(back_box, front_box), goal=(6.3, 1.0),
+                     goal_radius=0.4)
+    g = _gains(config(smap))
+    rows = (("G1", "G2"), ("G4", "G5", "G6"))
+    est = {"G1": (5.6, 0.75), "G2": (5.35, 0.75),
+           "G4": (4.75, 1.25), "G5": (4.5, 1.25), "G6": (2.3, 1.25)}
+    push = (5.1, 1.0)
+    c = LeaderController()
+    # the way round the back (crossing behind G6, through the first box) is closed
+    back = c._lane(rows, est, "G6", +1, 1, 5.9, 1.0, 0.0, push, g)
+    p0 = est["G6"]
+    assert not _lane_clear(smap, [p0, *((p0[0] + a, p0[1] + b) for a, b in back)], g.r, 0.05)
+    pick = c._pick(rows, est, 1, 5.9, 1.0, 0.0, smap, g, set(), None, push)
+    assert pick is not None and pick[0] == "G6" and pick[1] == +1
+    pts = [(p0[0] + a, p0[1] + b) for a, b in pick[2]]
+    entry, cross, out = pts[0], pts[1], pts[2]
+    assert abs(entry[1] - 1.0) < 0.05 and abs(entry[0] - p0[0]) < 0.05  # into the corridor
+    assert push[0] - cross[0] > 0.2 and est["G2"][0] - cross[0] > 0.2  # behind both
+    assert abs(cross[1] - 1.0) < 0.05 and out[1] < 0.75 - 0.2  # then to row 1's outside
+    assert _lane_clear(smap, [p0, *pts], g.r + g.lane_clear, 0.05)
+    # without the pusher's position there is no corridor to run up
+    assert c._lane(rows, est, "G6", +1, 1, 5.9, 1.0, 0.0, None, g, True) == ()

@@ -21,15 +21,11 @@ LAYOUTS = Path(__file__).parent / "layouts"
     "slanted",
     "three-objects",
     "turn",
+    "alternating-wide",
     pytest.param("alternating", marks=pytest.mark.xfail(
         reason="boxes 0.9 m apart on alternating sides, each 0.15 m from its wall: no lane "
         "round the formation reaches the right slot once the leader nears the second box, "
         "and the guiders behind it cannot pass it", strict=True)),
-    pytest.param("alternating-wide", marks=pytest.mark.xfail(
-        reason="the path runs next to both boxes; beside the second one the pusher's right "
-        "side comes free after the leader has moved on, the row that could fill it is "
-        "stranded behind that box, out of radio reach and taken for dead",
-        strict=True)),
 ])
 def test_layout_is_transported(name: str) -> None:
     s = run_inproc(load_scenario(str(LAYOUTS / f"{name}.toml")))
