@@ -22,10 +22,14 @@ LAYOUTS = Path(__file__).parent / "layouts"
     "three-objects",
     "turn",
     "alternating-wide",
+    "alternating-medium",
+    "alternating-mirror",
     pytest.param("alternating", marks=pytest.mark.xfail(
-        reason="boxes 0.9 m apart on alternating sides, each 0.15 m from its wall: no lane "
-        "round the formation reaches the right slot once the leader nears the second box, "
-        "and the guiders behind it cannot pass it", strict=True)),
+        reason="boxes 0.9 m apart on alternating sides, each 0.15 m from its wall: the "
+        "way round the leader's front to the right slot closes at the second box before the "
+        "right row holds enough guiders to reach back to the pusher; with both sides then "
+        "counted as the obstacles', the leader goes on alone, out of radio reach, and takes "
+        "the team for dead", strict=True)),
 ])
 def test_layout_is_transported(name: str) -> None:
     s = run_inproc(load_scenario(str(LAYOUTS / f"{name}.toml")))
