@@ -83,6 +83,9 @@ DEFAULTS: dict[str, tuple[float, str, str]] = {
     "lead_wait_r": (2.5, "r", "choice (not in Table I): E1L also needs the pusher's "
                     "range-and-bearing reading within the object chain's length plus this, "
                     "so the leader never runs away from the objects"),
+    "radio_keep": (0.85, "comm_range", "choice: with a side counted as guarded only because no "
+                   "lane reaches it, the leader stops when no robot is within this fraction "
+                   "of its radio range (it would lose the whole team)"),
     "dead_after": (2.0, "s", "Sec. V-B: a guider not heard of (gossip) for this long is excluded"),
     "order_retry": (0.5, "s", "choice: a relay repeats an unacknowledged order this often"),
     "lane_clear_r": (0.25, "r", "choice: a route or approach lane is clear when it keeps r + "
@@ -151,6 +154,7 @@ class Gains:
     lead_lookahead: float
     lead_arrive: float
     lead_wait: float
+    radio_keep: float
     slot_free: float
     resync: float
     side_sector: float
@@ -222,6 +226,7 @@ def gains(config: AgentConfig) -> Gains:
         lead_lookahead=t["lead_lookahead_r"] * r,
         lead_arrive=t["lead_arrive_r"] * r,
         lead_wait=t["lead_wait_r"] * r,
+        radio_keep=t["radio_keep"],
         slot_free=advance,
         resync=t["resync"],
         side_sector=math.radians(t["side_sector_deg"]),

@@ -250,15 +250,56 @@ def _lane_clear(smap: StaticMap, pts: Sequence[Point], need: float, step: float)
     return True
 
 
+def _robots_clear(est: dict[str, Point], skip: str, pts: Sequence[Point], need: float) -> bool:
+    """No guider the model has standing (but ``skip``) within ``need`` of the
+    polyline ``pts``: the map knows the obstacles, not the stranded guiders."""
+    for i in range(len(pts) - 1):
+        (ax, ay), (bx, by) = pts[i], pts[i + 1]
+        ex, ey = bx - ax, by - ay
+        ll = ex * ex + ey * ey
+        for gid, (qx, qy) in est.items():
+            if gid == skip:
+                continue
+            t = 0.0 if ll < 1e-12 else max(0.0, min(1.0, ((qx - ax) * ex + (qy - ay) * ey) / ll))
+            if math.hypot(ax + t * ex - qx, ay + t * ey - qy) < need:
+                return False
+    return True
+
+
+def _corridor_entry(own: Sequence[str], est: dict[str, Point], gid: str, gamma: float,
+                    row: int, off: float) -> Point:
+    """Where ``gid``, standing in row ``row`` (its guiders ``own``), steps into
+    the corridor: one slot inwards, square to the line to its nearest row-mate
+    (the path may bend between the guider and the leader, so gamma is not
+    the corridor's axis there)."""
+    p0 = est[gid]
+    mates = [i for i in own if i in est and i != gid]
+    nxt = min(mates, key=lambda i: math.hypot(est[i][0] - p0[0], est[i][1] - p0[1]),
+              default=None)
+    h = gamma if nxt is None else math.atan2(est[nxt][1] - p0[1], est[nxt][0] - p0[0])
+    if math.cos(h - gamma) < 0:
+        h += math.pi
+    si = -_row_sign(row)  # from the guider's row towards the corridor
+    return (p0[0] + off * math.cos(h + si * 0.5 * math.pi),
+            p0[1] + off * math.sin(h + si * 0.5 * math.pi))
+
+
 def _outside_lane(rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
                   row: int, width: float, start_from: str | None, gamma: float
                   ) -> list[Point]:
     """The lane a follower takes along the outside of ``row``, tail to head.
 
-    Positions offset outwards by ``width`` from the estimated guider positions."""
-    ids = [i for i in reversed(rows[row - 1]) if i in est]
+    Positions offset outwards by ``width`` from the estimated guider positions,
+    rearmost first by where they stand along gamma (a rear fill joins its row
+    as the tail in the list, but may stand ahead of guiders stranded behind an
+    obstacle); from ``start_from`` on, only those not behind it."""
+    ux, uy = math.cos(gamma), math.sin(gamma)
+    ids = sorted((i for i in rows[row - 1] if i in est),
+                 key=lambda i: est[i][0] * ux + est[i][1] * uy)
     if start_from is not None and start_from in ids:
-        ids = ids[ids.index(start_from):]
+        a0 = est[start_from][0] * ux + est[start_from][1] * uy
+        ids = [start_from] + [i for i in ids if i != start_from
+                              and est[i][0] * ux + est[i][1] * uy >= a0]
     pts: list[Point] = []
     sgn = _row_sign(row)
     for j, gid in enumerate(ids):
@@ -400,6 +441,12 @@ class LeaderController:
             seg_h = math.atan2(path[seg + 1][1] - path[seg][1], path[seg + 1][0] - path[seg][0])
             gamma = seg_h
         guard, robot_in, rem, obst = side_guards(percept, th, gamma, config, g)
+        push: Point | None = None  # the pusher's range-and-bearing reading, map frame
+        for nb in percept.neighbours:
+            if nb.id == "P":
+                push = (x + nb.distance * math.cos(th + nb.bearing),
+                        y + nb.distance * math.sin(th + nb.bearing))
+        nolane = [False, False]
         if config.static_map is not None:
             # A slot the map says no guider fits in is the obstacle's: it guards
             # that side even where it lies beyond the side rays' reach.
@@ -410,13 +457,14 @@ class LeaderController:
                 if c < g.r + g.lane_clear:
                     gl[k] = ol[k] = True
                 elif not gl[k] and self._pick(rows, est, k + 1, x, y, gamma,
-                                              config.static_map, g, set()) is None:
+                                              config.static_map, g, set(), None,
+                                              push) is None:
                     # No guider has a clear lane into the slot: obstacles close every
                     # way (a slanted face beside it, a box at the leader's front and
                     # another behind). Waiting would wait for ever; the side counts
                     # as the obstacles' until the leader has moved on far enough
                     # for a lane to open.
-                    gl[k] = ol[k] = True
+                    gl[k] = ol[k] = nolane[k] = True
             guard, obst = (gl[0], gl[1]), (ol[0], ol[1])
         mode = s.mode
         if mode == MOVE and (done or not (guard[0] and guard[1])):
@@ -453,12 +501,21 @@ class LeaderController:
         if mode == MOVE and push_last is not None and \
                 math.hypot(x - push_last[0], y - push_last[1]) > self._reach(rows, config, g):
             mode = STOP_S  # never run away from the objects it leads
+        # A side counted as the obstacles' only because no lane reaches it lets
+        # the leader go on alone; it never goes on so far that nobody is left
+        # within radio reach (it would hear no one, order no one, and take the
+        # whole team for dead). Between two real obstacles it may: nobody can
+        # walk beside it there.
+        alone = (nolane[0] or nolane[1]) and not any(
+            n.distance < g.radio_keep * config.robot.comm_range for n in percept.neighbours)
+        if mode == MOVE and alone:
+            mode = STOP_S
         rear_pick = None
         if mode == STOP_S and want_rear is not None and push_last is not None \
                 and not rear_busy:
             rear_pick = self._pick_rear(rows, est, want_rear, push_last, x, y, gamma,
                                         config.static_map, g)
-        if mode == STOP_S and not done and guard[0] and guard[1] \
+        if mode == STOP_S and not done and guard[0] and guard[1] and not alone \
                 and not any(t.phase == "line" for t in travellers) and not rear_busy \
                 and rear_pick is None \
                 and (self._pusher_near(percept, config, g)
@@ -485,11 +542,6 @@ class LeaderController:
                 busy: set[str] = set()
                 lanes: set[int] = set()
                 chase: set[int] = set()
-                push = None
-                for nb in percept.neighbours:
-                    if nb.id == "P":
-                        push = (x + nb.distance * math.cos(th + nb.bearing),
-                                y + nb.distance * math.sin(th + nb.bearing))
                 for k in (0, 1):
                     if guard[k]:
                         continue
@@ -681,18 +733,8 @@ class LeaderController:
         elif corridor:
             if push is None:
                 return ()
-            # in the corridor's own frame: the path may bend between the
-            # guider and the leader, so the leader's gamma is not its axis
-            own = rows[2 - j]
-            ahead = [i for i in own if i in est and i != gid]
-            nxt = min(ahead, key=lambda i: math.hypot(est[i][0] - p0[0], est[i][1] - p0[1]),
-                      default=None)
-            h = gamma if nxt is None else math.atan2(est[nxt][1] - p0[1], est[nxt][0] - p0[0])
-            if math.cos(h - gamma) < 0:
-                h += math.pi
-            si = -_row_sign(3 - j)  # from the guider's row towards the corridor
-            entry = (p0[0] + off * math.cos(h + si * 0.5 * math.pi),
-                     p0[1] + off * math.sin(h + si * 0.5 * math.pi))
+            # in the corridor's own frame (see _corridor_entry)
+            entry = _corridor_entry(rows[2 - j], est, gid, gamma, 3 - j, off)
             cu = math.atan2(push[1] - entry[1], push[0] - entry[0])
             cx, cy = math.cos(cu), math.sin(cu)
             tails = [est[i] for i in rows[j - 1][-1:] if i in est]
@@ -753,7 +795,7 @@ class LeaderController:
         theirs = [i for i in rows[other] if i in est]
         mine = [i for i in rows[k] if i in est]
         if len(theirs) < 2 or len(theirs) - len(mine) < 2:
-            return None
+            return self._fall_back(mine, est, k, push, x, y, gamma, smap, g)
         gid = theirs[-1]
         off = 2 * g.r + g.eps
         width = 2 * g.r + g.s_desired
@@ -777,6 +819,10 @@ class LeaderController:
         crossings = sorted({min(backs) - width, along(push) - width})
         ap = along(push)
         style_behind = 1 if k == 0 else -1  # the formation on its left going to row 1's side
+        body = 2 * g.r + 0.25 * g.eps
+        entry = _corridor_entry(theirs, est, gid, gamma, other + 1, off)
+        cu = math.atan2(push[1] - entry[1], push[0] - entry[0])
+        cx, cy = math.cos(cu), math.sin(cu)
         for ahead in (0.0, 0.5 * off, off, -0.5 * off):
             tgt = pt(ap + ahead, lateral(push) + sk * off)
             for a_cross in crossings:
@@ -784,7 +830,19 @@ class LeaderController:
                     continue
                 pts = [p0, pt(a_cross, lateral(p0)), pt(a_cross, lateral(tgt)),
                        pt(along(tgt) - width, lateral(tgt))]
-                if smap is None or _lane_clear(smap, [*pts, tgt], need, 0.5 * g.r):
+                if smap is None or (_lane_clear(smap, [*pts, tgt], need, 0.5 * g.r)
+                                    and _robots_clear(est, gid, [*pts, tgt], body)):
+                    lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
+                    return gid, style_behind, lane, tgt
+            # up the empty corridor behind the pusher (an obstacle, or guiders
+            # stranded behind one, close the way round the back)
+            q = (tgt[0] - width * cx, tgt[1] - width * cy)
+            t_c = (q[0] - entry[0]) * cx + (q[1] - entry[1]) * cy
+            if t_c > 0:
+                c = (entry[0] + t_c * cx, entry[1] + t_c * cy)
+                pts = [p0, entry, c, q]
+                if smap is None or (_lane_clear(smap, [*pts, tgt], need, 0.5 * g.r)
+                                    and _robots_clear(est, gid, [*pts, tgt], body)):
                     lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
                     return gid, style_behind, lane, tgt
             # from ahead: the other row's own lane round the leader's front
@@ -811,6 +869,49 @@ class LeaderController:
                 if smap is None or _lane_clear(smap, [*pts, tgt], need, 0.5 * g.r):
                     lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
                     return gid, style_behind, lane, tgt
+        return self._fall_back(mine, est, k, push, x, y, gamma, smap, g)
+
+    @staticmethod
+    def _fall_back(mine: Sequence[str], est: dict[str, Point], k: int, push: Point, x: float,
+                   y: float, gamma: float, smap: StaticMap | None, g: Gains
+                   ) -> tuple[str, int, tuple[Point, ...], Point] | None:
+        """A rear fill from row k itself: its rearmost guider standing ahead of
+        the pusher (never the head) walks back along the row's line to a point
+        beside the pusher, coming in from ahead.
+
+        The last resort: the first box just behind the pusher closes every way
+        from behind and the second one, ahead on the other side, the way round
+        the leader's front (boxes on alternating sides, close together)."""
+        off = 2 * g.r + g.eps
+        width = 2 * g.r + g.s_desired
+        ux, uy = math.cos(gamma), math.sin(gamma)
+        nx, ny = -uy, ux
+        need = g.r + g.lane_clear
+        sk = _row_sign(k + 1)
+
+        def along(p: Point) -> float:
+            return (p[0] - x) * ux + (p[1] - y) * uy
+
+        def lateral(p: Point) -> float:
+            return (p[0] - x) * nx + (p[1] - y) * ny
+
+        def pt(a: float, lat: float) -> Point:
+            return (x + a * ux + lat * nx, y + a * uy + lat * ny)
+
+        ap = along(push)
+        fall = [i for i in mine[1:] if along(est[i]) > ap + off + width]
+        if not fall:
+            return None
+        gid = min(fall, key=lambda i: along(est[i]))
+        p0 = est[gid]
+        for ahead in (0.0, 0.5 * off, off, 1.5 * off):
+            tgt = pt(ap + ahead, lateral(push) + sk * off)
+            if along(p0) < along(tgt) + width:
+                break
+            pts = [p0, pt(along(tgt) + width, lateral(tgt))]
+            if smap is None or _lane_clear(smap, [*pts, tgt], need, 0.5 * g.r):
+                lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
+                return gid, -1 if k == 0 else 1, lane, tgt
         return None
 
     def _pick(self, rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
@@ -897,6 +998,10 @@ class LeaderController:
             out.append((t, -own_style))
         if t2 is not None:
             out.append((t2, -own_style))
+        # The tail stranded behind an obstacle (no lane from it): the rearmost
+        # guider of the row that has one, never the head.
+        for gid in reversed(mine[1:-1]):
+            out.append((gid, own_style))
         if mine:
             out.append((mine[-1], own_style))
         return out

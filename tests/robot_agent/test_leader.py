@@ -364,3 +364,68 @@ def test_stranded_guider_runs_up_the_corridor_behind_the_pusher_when_a_box_close
     assert _lane_clear(smap, [p0, *pts], g.r + g.lane_clear, 0.05)
     # without the pusher's position there is no corridor to run up
     assert c._lane(rows, est, "G6", +1, 1, 5.9, 1.0, 0.0, None, g, True) == ()
+
+
+def _close_boxes() -> StaticMap:
+    """Boxes on alternating sides, close together: the first just behind the
+    pusher on the right, the second ahead on the left, 0.3 m from the walls."""
+    first = ((2.95, 0.3), (3.45, 0.3), (3.45, 0.7), (2.95, 0.7))
+    second = ((4.55, 1.3), (5.05, 1.3), (5.05, 1.7), (4.55, 1.7))
+    return StaticMap(size=(7.0, 2.0), obstacles=(first, second), goal=(6.3, 1.0),
+                     goal_radius=0.4)
+
+
+def test_a_row_s_rearmost_guider_falls_back_beside_the_pusher_when_no_way_reaches_it() -> None:
+    # The pusher has just passed the first box and its right side is free; the
+    # right row's guiders stand ahead of it. From behind, the box closes every
+    # way to that side; round the leader's front, the second box does. The
+    # right row's rearmost guider ahead of the pusher (not its head) walks
+    # back along the row to a map-clear point beside the pusher, coming in
+    # from ahead.
+    from robot_agent.controllers.leader import _lane_clear
+    from robot_agent.params import gains as _gains
+
+    smap = _close_boxes()
+    g = _gains(config(smap))
+    rows = (("G11", "G12", "G7", "G1"),
+            ("G2", "G3", "G4", "G5", "G6", "G13", "G14", "G8", "G9", "G10"))
+    est = {"G11": (4.45, 0.8), "G12": (4.2, 0.75), "G7": (2.56, 0.69), "G1": (2.3, 0.75),
+           "G2": (4.35, 1.35), "G3": (4.08, 1.3), "G4": (3.79, 1.24), "G5": (3.46, 1.19),
+           "G6": (3.2, 1.17), "G13": (2.93, 1.18), "G14": (2.67, 1.23), "G8": (2.3, 1.25),
+           "G9": (2.05, 1.25), "G10": (1.8, 1.25)}
+    push = (3.43, 0.95)
+    c = LeaderController()
+    pick = c._pick_rear(rows, est, 0, push, 4.4, 1.08, 0.0, smap, g)
+    assert pick is not None
+    gid, style, lane, tgt = pick
+    assert gid == "G12" and style == -1  # comes in from ahead
+    assert math.hypot(tgt[0] - push[0], tgt[1] - push[1]) < g.push_flank
+    assert tgt[1] < push[1] and tgt[0] >= push[0]  # on the right, not behind the box
+    p0 = est["G12"]
+    pts = [p0, *((p0[0] + a, p0[1] + b) for a, b in lane), tgt]
+    assert all(b[0] <= a[0] + 1e-9 for a, b in zip(pts, pts[1:]))  # straight back
+    assert _lane_clear(smap, pts, g.r + g.lane_clear, 0.05)
+
+
+def test_a_lane_keeps_clear_of_guiders_the_model_has_standing() -> None:
+    from robot_agent.controllers.leader import _robots_clear
+
+    est = {"G1": (1.0, 0.0), "G2": (2.0, 0.5)}
+    assert not _robots_clear(est, "G9", [(0.0, 0.05), (2.0, 0.05)], 0.2)
+    assert _robots_clear(est, "G1", [(0.0, 0.05), (2.0, 0.05)], 0.2)  # itself
+    assert _robots_clear(est, "G9", [(0.0, -0.25), (2.0, -0.25)], 0.2)
+
+
+def test_outside_lane_runs_rear_to_front_by_where_guiders_stand() -> None:
+    # A rear fill joins its row as the list's tail but stands ahead of two
+    # guiders stranded behind a box: its lane along the row's outside starts
+    # at it and goes forward only, never back to them.
+    from robot_agent.controllers.leader import _outside_lane
+
+    rows = (("G11", "G7", "G1", "G12"), ())
+    est = {"G11": (4.45, 0.8), "G7": (2.56, 0.69), "G1": (2.3, 0.75), "G12": (3.65, 0.72)}
+    pts = _outside_lane(rows, est, 1, 0.27, "G12", 0.0)
+    assert len(pts) == 2 and abs(pts[0][0] - 3.65) < 0.05 and abs(pts[1][0] - 4.45) < 0.05
+    assert pts[0][1] < 0.72 - 0.2 and pts[1][1] < 0.8 - 0.2  # outside (right of) row 1
+    whole = _outside_lane(rows, est, 1, 0.27, None, 0.0)
+    assert [round(p[0], 1) for p in whole] == [2.2, 2.6, 3.7, 4.5]
