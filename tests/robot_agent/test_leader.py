@@ -403,7 +403,7 @@ def test_a_row_s_rearmost_guider_falls_back_beside_the_pusher_when_no_way_reache
     assert tgt[1] < push[1] and tgt[0] >= push[0]  # on the right, not behind the box
     p0 = est["G12"]
     pts = [p0, *((p0[0] + a, p0[1] + b) for a, b in lane), tgt]
-    assert all(b[0] <= a[0] + 1e-9 for a, b in zip(pts, pts[1:]))  # straight back
+    assert all(pts[i + 1][0] <= pts[i][0] + 1e-9 for i in range(len(pts) - 1))  # straight back
     assert _lane_clear(smap, pts, g.r + g.lane_clear, 0.05)
 
 
