@@ -93,7 +93,7 @@ from) gets E2G from twice that reach.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 from robot_agent.controllers import planner, radio, vedf
@@ -248,6 +248,26 @@ def _lane_clear(smap: StaticMap, pts: Sequence[Point], need: float, step: float)
         if planner.segment_clearance(smap, pts[i], pts[i + 1], step) < need:
             return False
     return True
+
+
+def _frame(x: float, y: float, gamma: float
+           ) -> tuple[Callable[[Point], float], Callable[[Point], float],
+                      Callable[[float, float], Point]]:
+    """The frame at (x, y) heading gamma: a point's distance along gamma, its
+    lateral offset (positive to the left), and the point at (along, lateral)."""
+    ux, uy = math.cos(gamma), math.sin(gamma)
+    nx, ny = -uy, ux
+
+    def along(p: Point) -> float:
+        return (p[0] - x) * ux + (p[1] - y) * uy
+
+    def lateral(p: Point) -> float:
+        return (p[0] - x) * nx + (p[1] - y) * ny
+
+    def pt(a: float, lat: float) -> Point:
+        return (x + a * ux + lat * nx, y + a * uy + lat * ny)
+
+    return along, lateral, pt
 
 
 def _robots_clear(est: dict[str, Point], skip: str, pts: Sequence[Point], need: float) -> bool:
@@ -714,17 +734,7 @@ class LeaderController:
         sj = _row_sign(j)
         off = 2 * g.r + g.eps
         width = 2 * g.r + g.s_desired
-        ux, uy = math.cos(gamma), math.sin(gamma)
-        nx, ny = -uy, ux
-
-        def pt(a: float, lat: float) -> Point:
-            return (x + a * ux + lat * nx, y + a * uy + lat * ny)
-
-        def along(p: Point) -> float:
-            return (p[0] - x) * ux + (p[1] - y) * uy
-
-        def lateral(p: Point) -> float:
-            return (p[0] - x) * nx + (p[1] - y) * ny
+        along, lateral, pt = _frame(x, y, gamma)
 
         p0 = est[gid]
         pts: list[Point] = []
@@ -799,19 +809,9 @@ class LeaderController:
         gid = theirs[-1]
         off = 2 * g.r + g.eps
         width = 2 * g.r + g.s_desired
-        ux, uy = math.cos(gamma), math.sin(gamma)
-        nx, ny = -uy, ux
+        along, lateral, pt = _frame(x, y, gamma)
         need = g.r + g.lane_clear
         sk = _row_sign(k + 1)
-
-        def along(p: Point) -> float:
-            return (p[0] - x) * ux + (p[1] - y) * uy
-
-        def lateral(p: Point) -> float:
-            return (p[0] - x) * nx + (p[1] - y) * ny
-
-        def pt(a: float, lat: float) -> Point:
-            return (x + a * ux + lat * nx, y + a * uy + lat * ny)
 
         p0 = est[gid]
         backs = [along(est[i]) for r in (theirs, mine) for i in r[-1:]]
@@ -884,19 +884,9 @@ class LeaderController:
         the leader's front (boxes on alternating sides, close together)."""
         off = 2 * g.r + g.eps
         width = 2 * g.r + g.s_desired
-        ux, uy = math.cos(gamma), math.sin(gamma)
-        nx, ny = -uy, ux
+        along, lateral, pt = _frame(x, y, gamma)
         need = g.r + g.lane_clear
         sk = _row_sign(k + 1)
-
-        def along(p: Point) -> float:
-            return (p[0] - x) * ux + (p[1] - y) * uy
-
-        def lateral(p: Point) -> float:
-            return (p[0] - x) * nx + (p[1] - y) * ny
-
-        def pt(a: float, lat: float) -> Point:
-            return (x + a * ux + lat * nx, y + a * uy + lat * ny)
 
         ap = along(push)
         fall = [i for i in mine[1:] if along(est[i]) > ap + off + width]
