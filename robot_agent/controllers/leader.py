@@ -88,6 +88,17 @@ row's length ahead of the pusher (E2L then).
 A traveller the leader has seen standing still for ``dead_after`` short of
 the lining-up reach (its lane ended at a slot the leader has since moved on
 from) gets E2G from twice that reach.
+
+Boxes on alternating sides (not in the paper). At the second box the row on
+its side is stranded behind it while the first box, on the other side, closes
+the way round the back. A stranded guider then runs up the empty corridor
+behind the pusher and crosses just behind it to the other row's outside
+(``_lane`` with ``corridor``); rear fills may take that corridor too, and their
+lanes keep clear of the guiders the model has standing. Failing every way,
+the row's rearmost guider ahead of the pusher walks back beside it
+(``_fall_back``). A side counted as guarded only for want of a lane never lets
+the leader go on so far that nobody is within ``radio_keep`` of its radio
+range: it would hear no one and take the whole team for dead.
 """
 
 from __future__ import annotations
