@@ -263,6 +263,14 @@ def plan(smap: StaticMap, start: Point, obstacle_clear: float, wall_clear: float
     elif hug_band is not None:
         path = hug(smap, path, hug_band, obstacle_clear, hug_lead, obstacle_clear,
                    min_wall_clear)
+    # A bend that ends at the goal repeats it: drop repeated points, or the
+    # last leg has no direction and the extension below is lost.
+    pts = [path[0]]
+    for p in path[1:]:
+        if math.hypot(p[0] - pts[-1][0], p[1] - pts[-1][1]) > 1e-9:
+            pts.append(p)
+    if len(pts) >= 2:
+        path = pts
     # Extend beyond the goal along the last leg, as far as clearance allows.
     ax, ay = path[-2]
     bx, by = path[-1]

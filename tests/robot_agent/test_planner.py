@@ -84,3 +84,17 @@ def test_no_bend_towards_two_obstacles_on_opposite_sides_that_overlap() -> None:
                   (6.3, 1.0), 0.4)
     path = planner.plan(m, (2.3, 1.0), 0.19, 0.35, 0.19, 0.0, band, 0.5)
     assert path == ((2.3, 1.0), (6.3, 1.0))
+
+
+def test_a_bend_ending_at_the_goal_keeps_the_extension_beyond_it() -> None:
+    # A box in the left row's lane just short of the goal: the path runs next
+    # to it and bends back to the goal. The leader must still go final_offset
+    # beyond the goal, or the object chain stops short of it.
+    band = (0.235, 0.35)
+    m = StaticMap((7.0, 2.0), (_box(5.2, 1.25, 6.0, 1.85),), (6.3, 1.0), 0.4)
+    path = planner.plan(m, (2.3, 1.0), 0.19, 0.35, 0.19, 0.41, band, 0.5)
+    assert all(path[i] != path[i + 1] for i in range(len(path) - 1))
+    assert (6.3, 1.0) in path
+    end = path[-1]  # along the last leg, from the bend back to the goal
+    assert math.isclose(math.hypot(end[0] - 6.3, end[1] - 1.0), 0.41, abs_tol=0.011)
+    assert end[0] > 6.65

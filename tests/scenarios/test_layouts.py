@@ -24,6 +24,7 @@ LAYOUTS = Path(__file__).parent / "layouts"
     "alternating-wide",
     "alternating-medium",
     "alternating-mirror",
+    "alternating-goal",
     pytest.param("alternating", marks=pytest.mark.xfail(
         reason="boxes 0.9 m apart on alternating sides, each 0.15 m from its wall: the "
         "way round the leader's front to the right slot closes at the second box before the "
