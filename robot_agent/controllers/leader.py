@@ -750,6 +750,8 @@ class LeaderController:
         p0 = est[gid]
         pts: list[Point] = []
         if gid in rows[j - 1]:
+            if corridor:
+                return ()  # its own row's outside: no corridor to run up
             pts.extend(_outside_lane(rows, est, j, width, gid, gamma))
         elif corridor:
             if push is None:
