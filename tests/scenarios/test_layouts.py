@@ -7,16 +7,16 @@ needs a turn, three objects). Each is a full run (15-30 s of wall time)."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import pytest
 
-from world_server.loop import run_inproc
-from world_server.scenario import load_scenario
+from tests.scenarios._pool import run_all
 
 LAYOUTS = Path(__file__).parent / "layouts"
 
 
-@pytest.mark.parametrize("name", [
+NAMES = [
     "box-left",
     "slanted",
     "three-objects",
@@ -29,11 +29,22 @@ LAYOUTS = Path(__file__).parent / "layouts"
         reason="boxes 0.9 m apart on alternating sides, each 0.15 m from its wall: the "
         "way round the leader's front to the right slot closes at the second box before the "
         "right row holds enough guiders to reach back to the pusher; with both sides then "
-        "counted as the obstacles', the leader goes on alone, out of radio reach, and takes "
-        "the team for dead", strict=True)),
-])
-def test_layout_is_transported(name: str) -> None:
-    s = run_inproc(load_scenario(str(LAYOUTS / f"{name}.toml")))
+        "counted as the obstacles', the leader stops while its last radio link holds and "
+        "the team waits there", strict=True)),
+]
+
+
+@pytest.fixture(scope="module")
+def summaries() -> dict[str, dict[str, Any]]:
+    """Every layout's run, side by side on every core."""
+    names = [p if isinstance(p, str) else p.values[0] for p in NAMES]
+    runs = run_all([(str(LAYOUTS / f"{n}.toml"), None) for n in names])
+    return dict(zip(names, runs, strict=True))
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_layout_is_transported(name: str, summaries: dict[str, dict[str, Any]]) -> None:
+    s = summaries[name]
     assert s["success"], (s["reason"], s["objects"])
     assert not s["escaped"]
     assert s["robot_obstacle_contacts"] == 0

@@ -11,10 +11,11 @@ Each run is a full simulation (7-20 s of wall time)."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import pytest
 
-from world_server.loop import run_inproc
-from world_server.scenario import load_scenario
+from tests.scenarios._pool import Case, run_all
 
 CASES = [
     ("paper-no-obstacle", None),
@@ -28,10 +29,21 @@ CASES = [
 ]
 
 
-@pytest.mark.parametrize(("name", "kill"), CASES)
-def test_builtin_transport_succeeds(name: str, kill: tuple[str, float] | None) -> None:
-    over = {"faults.kill": [{"robot": kill[0], "at": kill[1]}]} if kill else None
-    s = run_inproc(load_scenario(name, over))
+def _case(name: str, kill: tuple[str, float] | None) -> Case:
+    return (name, {"faults.kill": [{"robot": kill[0], "at": kill[1]}]} if kill else None)
+
+
+@pytest.fixture(scope="module")
+def summaries() -> list[dict[str, Any]]:
+    """Every case's run (the e-puck experiment last), side by side on every core."""
+    return run_all([_case(n, k) for n, k in CASES] + [("paper-epuck-experiment", None)])
+
+
+@pytest.mark.parametrize(("i", "name", "kill"), [(i, n, k) for i, (n, k) in enumerate(CASES)])
+def test_builtin_transport_succeeds(i: int, name: str, kill: tuple[str, float] | None,
+                                    summaries: list[dict[str, Any]]) -> None:
+    s = summaries[i]
+    assert s["scenario"] == name
     assert s["success"], (s["reason"], s["objects"])
     assert not s["escaped"]
     assert s["robot_obstacle_contacts"] == 0
@@ -39,6 +51,7 @@ def test_builtin_transport_succeeds(name: str, kill: tuple[str, float] | None) -
         assert s["final_states"][kill[0]] == "dead"
 
 
-def test_epuck_experiment() -> None:
-    s = run_inproc(load_scenario("paper-epuck-experiment"))
+def test_epuck_experiment(summaries: list[dict[str, Any]]) -> None:
+    s = summaries[-1]
+    assert s["scenario"] == "paper-epuck-experiment"
     assert s["success"] and not s["escaped"] and s["robot_obstacle_contacts"] == 0
