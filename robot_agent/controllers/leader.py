@@ -478,6 +478,9 @@ class LeaderController:
                 push = (x + nb.distance * math.cos(th + nb.bearing),
                         y + nb.distance * math.sin(th + nb.bearing))
         nolane = [False, False]
+        # the first pick for each side (no guider busy yet), kept for Alg. 4
+        # below, which would make the same call again this tick
+        first_pick: list[tuple[str, int, tuple[Point, ...]] | None] = [None, None]
         if config.static_map is not None:
             # A slot the map says no guider fits in is the obstacle's: it guards
             # that side even where it lies beyond the side rays' reach.
@@ -487,15 +490,16 @@ class LeaderController:
                 c = planner.clearance(config.static_map, sx, sy)
                 if c < g.r + g.lane_clear:
                     gl[k] = ol[k] = True
-                elif not gl[k] and self._pick(rows, est, k + 1, x, y, gamma,
-                                              config.static_map, g, set(), None,
-                                              push) is None:
-                    # No guider has a clear lane into the slot: obstacles close every
-                    # way (a slanted face beside it, a box at the leader's front and
-                    # another behind). Waiting would wait for ever; the side counts
-                    # as the obstacles' until the leader has moved on far enough
-                    # for a lane to open.
-                    gl[k] = ol[k] = nolane[k] = True
+                elif not gl[k]:
+                    first_pick[k] = self._pick(rows, est, k + 1, x, y, gamma,
+                                               config.static_map, g, set(), None, push)
+                    if first_pick[k] is None:
+                        # No guider has a clear lane into the slot: obstacles close
+                        # every way (a slanted face beside it, a box at the leader's
+                        # front and another behind). Waiting would wait for ever; the
+                        # side counts as the obstacles' until the leader has moved on
+                        # far enough for a lane to open.
+                        gl[k] = ol[k] = nolane[k] = True
             guard, obst = (gl[0], gl[1]), (ol[0], ol[1])
         mode = s.mode
         if mode == MOVE and (done or not (guard[0] and guard[1])):
@@ -576,8 +580,10 @@ class LeaderController:
                 for k in (0, 1):
                     if guard[k]:
                         continue
-                    pick = self._pick(rows, est, k + 1, x, y, gamma, smap, g, busy, lanes, push,
-                                      chase)
+                    pick = first_pick[k]
+                    if pick is None or busy or lanes or chase:
+                        pick = self._pick(rows, est, k + 1, x, y, gamma, smap, g, busy, lanes,
+                                          push, chase)
                     if pick is None:
                         continue
                     gid, style, lane = pick
