@@ -99,6 +99,21 @@ the row's rearmost guider ahead of the pusher walks back beside it
 (``_fall_back``). A side counted as guarded only for want of a lane never lets
 the leader go on so far that nobody is within ``radio_keep`` of its radio
 range: it would hear no one and take the whole team for dead.
+
+Stranded guiders of the lane's own row (behind the first box, when the
+second strands the other row) run up the corridor too: a corridor lane steps
+out behind the part of the lane's row that stands by the pusher, not behind
+that row's stranded tail, and may run a little off the corridor's line to
+pass guiders standing close to it.
+
+Keeping the radio (not in the paper; orders and gossip hop along the rows).
+The leader keeps a radio graph of its model (:class:`_Radio`: itself, the
+pusher, the guiders where it has them standing, linked within radio range).
+It never orders away a guider that alone relays for others
+(a *bridge*: a row stretched back past an obstacle hangs on one guider), and
+it does not go on while the pusher's gossip no longer reaches it (no chain of
+links joins them), except between two obstacles it senses, where nobody can
+walk beside it.
 """
 
 from __future__ import annotations
@@ -171,6 +186,8 @@ class LeaderState:
     ticks: int
     push_last: tuple[float, float] | None = None
     """Where the pusher was last seen (range and bearing), map frame."""
+    pusher_heard: bool = False
+    """The pusher's gossip has reached the leader at least once."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -295,6 +312,66 @@ def _robots_clear(est: dict[str, Point], skip: str, pts: Sequence[Point], need: 
             if math.hypot(ax + t * ex - qx, ay + t * ey - qy) < need:
                 return False
     return True
+
+
+#: The routes :meth:`LeaderController._pick` tries for a lane: the usual one,
+#: then up the corridor behind the pusher, shifted (in r) from the guider's
+#: own row towards the other when guiders stand close to the corridor's line.
+_ROUTES = ((False, 0.0), (True, 0.0), (True, 0.5), (True, 1.0), (True, -0.5))
+
+
+@dataclass(frozen=True, slots=True)
+class _Radio:
+    """The model's radio graph: the leader (node 0), the pusher (node 1, when
+    seen) and where the model has each guider standing, linked when closer
+    than the reach."""
+
+    ids: tuple[str, ...]
+    adj: tuple[tuple[int, ...], ...]
+
+    @staticmethod
+    def build(rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
+              leader: Point, push: Point | None, reach: float) -> _Radio:
+        ids, pos = ["L"], [leader]
+        if push is not None:
+            ids.append("P")
+            pos.append(push)
+        for i in (i for r in rows for i in r if i in est):
+            ids.append(i)
+            pos.append(est[i])
+        n = len(ids)
+        adj = tuple(tuple(b for b in range(n) if b != a and math.hypot(
+            pos[a][0] - pos[b][0], pos[a][1] - pos[b][1]) < reach) for a in range(n))
+        return _Radio(tuple(ids), adj)
+
+    def _spread(self, a: int, seen: set[int]) -> None:
+        seen.add(a)
+        todo = [a]
+        while todo:
+            for b in self.adj[todo.pop()]:
+                if b not in seen:
+                    seen.add(b)
+                    todo.append(b)
+
+    def pieces(self, skip: int = -1) -> int:
+        seen = {skip}
+        count = 0
+        for a in range(len(self.ids)):
+            if a not in seen:
+                count += 1
+                self._spread(a, seen)
+        return count
+
+    def bridges(self) -> frozenset[str]:
+        """The standing guiders whose leaving would split the graph into more
+        pieces: ordering one away would leave the guiders it alone relays for
+        unheard, taken for dead. Pieces, not the leader's own: the model is a
+        few cm off, and a group it puts just out of the leader's reach may
+        still be heard."""
+        whole = self.pieces()
+        return frozenset(self.ids[a] for a in range(len(self.ids))
+                         if self.ids[a] not in ("L", "P") and self.adj[a]
+                         and self.pieces(a) > whole)
 
 
 def _corridor_entry(own: Sequence[str], est: dict[str, Point], gid: str, gamma: float,
@@ -477,6 +554,11 @@ class LeaderController:
             if nb.id == "P":
                 push = (x + nb.distance * math.cos(th + nb.bearing),
                         y + nb.distance * math.sin(th + nb.bearing))
+        # radio bridges at the radio's full range: at less, the model sees
+        # false bridges (paper-one-obstacle took 28 s longer with 0.85 of it)
+        keep = _Radio.build(rows, est, (x, y), push if push is not None else s.push_last,
+                            config.robot.comm_range).bridges()
+        sensed_obst = obst
         nolane = [False, False]
         # the first pick for each side (no guider busy yet), kept for Alg. 4
         # below, which would make the same call again this tick
@@ -492,7 +574,8 @@ class LeaderController:
                     gl[k] = ol[k] = True
                 elif not gl[k]:
                     first_pick[k] = self._pick(rows, est, k + 1, x, y, gamma,
-                                               config.static_map, g, set(), None, push)
+                                               config.static_map, g, set(), None, push,
+                                               None, keep)
                     if first_pick[k] is None:
                         # No guider has a clear lane into the slot: obstacles close
                         # every way (a slanted face beside it, a box at the leader's
@@ -543,13 +626,17 @@ class LeaderController:
         # walk beside it there.
         alone = (nolane[0] or nolane[1]) and not any(
             n.distance < g.radio_keep * config.robot.comm_range for n in percept.neighbours)
+        # Nor once the pusher's gossip no longer reaches it: no chain of radio
+        # links joins them, and the guiders beside it are all it still hears.
+        p_heard = rep[4] <= g.dead_ticks // 2 if rep is not None else not s.pusher_heard
+        alone = alone or not (sensed_obst[0] and sensed_obst[1] or p_heard)
         if mode == MOVE and alone:
             mode = STOP_S
         rear_pick = None
         if mode == STOP_S and want_rear is not None and push_last is not None \
                 and not rear_busy:
             rear_pick = self._pick_rear(rows, est, want_rear, push_last, x, y, gamma,
-                                        config.static_map, g)
+                                        config.static_map, g, keep)
         if mode == STOP_S and not done and guard[0] and guard[1] and not alone \
                 and not any(t.phase == "line" for t in travellers) and not rear_busy \
                 and rear_pick is None \
@@ -583,7 +670,7 @@ class LeaderController:
                     pick = first_pick[k]
                     if pick is None or busy or lanes or chase:
                         pick = self._pick(rows, est, k + 1, x, y, gamma, smap, g, busy, lanes,
-                                          push, chase)
+                                          push, chase, keep)
                     if pick is None:
                         continue
                     gid, style, lane = pick
@@ -643,7 +730,7 @@ class LeaderController:
             est=tuple(sorted((i, p[0], p[1]) for i, p in est.items())),
             travellers=tuple(travellers), gossip=table, dead=dead_t, next_n=next_n,
             phis=(phis[0], phis[1]), ticks=s.ticks + 1 if mode == s.mode else 0,
-            push_last=push_last,
+            push_last=push_last, pusher_heard=s.pusher_heard or rep is not None,
         )
         out.append(self._beacon(new))
         out.extend(orders)
@@ -730,17 +817,20 @@ class LeaderController:
 
     def _lane(self, rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
               gid: str, style: int, row: int, x: float, y: float, gamma: float,
-              push: Point | None, g: Gains, corridor: bool = False) -> tuple[Point, ...]:
+              push: Point | None, g: Gains, corridor: bool = False,
+              shift: float = 0.0) -> tuple[Point, ...]:
         """The route for ``gid`` to row ``row``'s slot along lane ``style``, on the model.
 
         Lane row j (1 for style +1, 2 for -1). A guider of row j steps out
         sideways and runs along row j's outside; one of the other row first
         backs out behind the formation (behind both tails and the pusher) and
-        crosses to row j's outside. With ``corridor`` (a guider of the other
-        row standing behind the pusher, where an obstacle behind the formation
-        closes the way round the back: boxes on alternating sides) it instead
-        steps into the empty corridor behind the pusher, runs up it and
-        crosses just behind the pusher and row j's tail. At the head it ends
+        crosses to row j's outside. With ``corridor`` (a guider standing
+        behind the pusher, where an obstacle closes the way round the back or
+        along its own row: boxes on alternating sides) it instead steps into
+        the empty corridor behind the pusher (``shift`` further from its own
+        row), runs up it and crosses just behind the pusher and behind the
+        part of row j standing by it, passing row j's guiders stranded
+        further back. At the head it ends
         beside the slot, outside (its own row: lining-up comes in from
         outside), or goes round the leader's front and ends ahead of the
         other row's slot. Offsets from ``est[gid]``, map frame; empty if the
@@ -755,21 +845,32 @@ class LeaderController:
 
         p0 = est[gid]
         pts: list[Point] = []
-        if gid in rows[j - 1]:
-            if corridor:
-                return ()  # its own row's outside: no corridor to run up
-            pts.extend(_outside_lane(rows, est, j, width, gid, gamma))
-        elif corridor:
-            if push is None:
+        if corridor:
+            own = 1 if gid in rows[0] else 2
+            if push is None or gid not in rows[own - 1]:
                 return ()
             # in the corridor's own frame (see _corridor_entry)
-            entry = _corridor_entry(rows[2 - j], est, gid, gamma, 3 - j, off)
+            entry = _corridor_entry(rows[own - 1], est, gid, gamma, own, off)
             cu = math.atan2(push[1] - entry[1], push[0] - entry[0])
             cx, cy = math.cos(cu), math.sin(cu)
-            tails = [est[i] for i in rows[j - 1][-1:] if i in est]
-            back = width + max([0.0] + [((push[0] - tx) * cx + (push[1] - ty) * cy)
-                                        for tx, ty in tails])
-            reach = (push[0] - entry[0]) * cx + (push[1] - entry[1]) * cy - back
+            # run ``shift`` further from its own row (past guiders standing in it)
+            si = -_row_sign(own)
+            entry = (entry[0] + shift * si * -cy, entry[1] + shift * si * cx)
+
+            def up(p: Point) -> float:
+                return (p[0] - entry[0]) * cx + (p[1] - entry[1]) * cy
+
+            # It steps out just behind the pusher and behind the part of row j
+            # that stands there; guiders of row j stranded further back (behind
+            # an obstacle, like this one) it passes in the corridor.
+            reach = up(push) - width
+            start: str | None = None
+            for i in sorted((i for i in rows[j - 1] if i in est and i != gid),
+                            key=lambda i: -up(est[i])):
+                if up(est[i]) <= reach - width:
+                    break
+                reach = min(reach, up(est[i]) - width)
+                start = i
             if reach < 0:
                 return ()
             c = (entry[0] + reach * cx, entry[1] + reach * cy)
@@ -777,7 +878,10 @@ class LeaderController:
             pts.append(entry)
             pts.append(c)
             pts.append((c[0] + sj * out * -cy, c[1] + sj * out * cx))
-            pts.extend(_outside_lane(rows, est, j, width, None, gamma))
+            if start is not None:
+                pts.extend(_outside_lane(rows, est, j, width, start, gamma))
+        elif gid in rows[j - 1]:
+            pts.extend(_outside_lane(rows, est, j, width, gid, gamma))
         else:
             backs = [along(est[i]) for k in (0, 1) for i in rows[k][-1:] if i in est]
             backs.append(along(p0))
@@ -799,7 +903,7 @@ class LeaderController:
 
     def _pick_rear(self, rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
                    k: int, push: Point, x: float, y: float, gamma: float,
-                   smap: StaticMap | None, g: Gains
+                   smap: StaticMap | None, g: Gains, keep: frozenset[str] = frozenset()
                    ) -> tuple[str, int, tuple[Point, ...], Point] | None:
         """A rear fill for side ``k`` (0: row 1): the other row's tail, its lane
         and the point beside the pusher it lines up at; None if none fits.
@@ -824,7 +928,7 @@ class LeaderController:
         theirs = [i for i in rows[other] if i in est]
         mine = [i for i in rows[k] if i in est]
         if len(theirs) < 2 or len(theirs) - len(mine) < 2:
-            return self._fall_back(mine, est, k, push, x, y, gamma, smap, g)
+            return self._fall_back(mine, est, k, push, x, y, gamma, smap, g, keep)
         gid = theirs[-1]
         off = 2 * g.r + g.eps
         width = 2 * g.r + g.s_desired
@@ -842,7 +946,8 @@ class LeaderController:
         entry = _corridor_entry(theirs, est, gid, gamma, other + 1, off)
         cu = math.atan2(push[1] - entry[1], push[0] - entry[0])
         cx, cy = math.cos(cu), math.sin(cu)
-        for ahead in (0.0, 0.5 * off, off, -0.5 * off):
+        aheads = (0.0, 0.5 * off, off, -0.5 * off)
+        for ahead in aheads if gid not in keep else ():  # a radio bridge stays
             tgt = pt(ap + ahead, lateral(push) + sk * off)
             for a_cross in crossings:
                 if along(p0) < a_cross:
@@ -878,21 +983,24 @@ class LeaderController:
         # ahead): a guider of the other row standing behind the pusher walls
         # nothing there; the nearest one crosses the empty corridor behind
         # the pusher, straight to side k, and comes in from behind.
-        behind = sorted((i for i in theirs[1:-1] if along(est[i]) <= ap - width),
+        behind = sorted((i for i in theirs[1:-1]
+                         if along(est[i]) <= ap - width and i not in keep),
                         key=lambda i: -along(est[i]))
         for gid in behind:
             p0 = est[gid]
             for ahead in (0.0, 0.5 * off, off, -0.5 * off):
                 tgt = pt(ap + ahead, lateral(push) + sk * off)
                 pts = [p0, pt(along(p0), lateral(tgt)), pt(along(tgt) - width, lateral(tgt))]
-                if smap is None or _lane_clear(smap, [*pts, tgt], need, 0.5 * g.r):
+                if smap is None or (_lane_clear(smap, [*pts, tgt], need, 0.5 * g.r)
+                                    and _robots_clear(est, gid, [*pts, tgt], body)):
                     lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
                     return gid, style_behind, lane, tgt
-        return self._fall_back(mine, est, k, push, x, y, gamma, smap, g)
+        return self._fall_back(mine, est, k, push, x, y, gamma, smap, g, keep)
 
     @staticmethod
     def _fall_back(mine: Sequence[str], est: dict[str, Point], k: int, push: Point, x: float,
-                   y: float, gamma: float, smap: StaticMap | None, g: Gains
+                   y: float, gamma: float, smap: StaticMap | None, g: Gains,
+                   keep: frozenset[str] = frozenset()
                    ) -> tuple[str, int, tuple[Point, ...], Point] | None:
         """A rear fill from row k itself: its rearmost guider standing ahead of
         the pusher (never the head) walks back along the row's line to a point
@@ -908,7 +1016,7 @@ class LeaderController:
         sk = _row_sign(k + 1)
 
         ap = along(push)
-        fall = [i for i in mine[1:] if along(est[i]) > ap + off + width]
+        fall = [i for i in mine[1:] if along(est[i]) > ap + off + width and i not in keep]
         if not fall:
             return None
         gid = min(fall, key=lambda i: along(est[i]))
@@ -926,7 +1034,8 @@ class LeaderController:
     def _pick(self, rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
               row: int, x: float, y: float, gamma: float, smap: StaticMap | None, g: Gains,
               busy: set[str], lanes: set[int] | None = None,
-              push: Point | None = None, chase: set[int] | None = None
+              push: Point | None = None, chase: set[int] | None = None,
+              keep: frozenset[str] = frozenset()
               ) -> tuple[str, int, tuple[Point, ...]] | None:
         """Which guider fills row ``row``'s slot, which way round (its style), and its lane.
 
@@ -943,27 +1052,35 @@ class LeaderController:
         the first (the next tail, or the other row's tail backing out behind
         the formation) and stops at the slot before the front the first goes
         round. After an obstacle stranded a row (paper-one-obstacle), both
-        slots then fill in one trip instead of two, the re-symmetrising too."""
+        slots then fill in one trip instead of two, the re-symmetrising too.
+        ``keep``: radio bridges (:meth:`_Radio.bridges`), never picked; a
+        corridor lane must also keep clear of the guiders standing."""
         used = lanes or set()
         chasing = chase or set()
         need = g.r + g.lane_clear
+        body = 2 * g.r + 0.25 * g.eps
         seen: set[tuple[str, int]] = set()
         for gid, style in self._candidates(rows, est, row, x, y, gamma, smap, g, busy):
             crosses = style != (1 if row == 1 else -1)
             follows = style in chasing and not crosses
-            if (style in used and not follows) or (gid, style) in seen or gid not in est:
+            if (style in used and not follows) or (gid, style) in seen or gid not in est \
+                    or gid in keep:
                 continue
             if crosses and 0 in used:
                 continue  # one crossing of the leader's front at a time
             seen.add((gid, style))
-            for corridor in (False, True):
-                lane = self._lane(rows, est, gid, style, row, x, y, gamma, push, g, corridor)
+            for corridor, shift in _ROUTES:
+                lane = self._lane(rows, est, gid, style, row, x, y, gamma, push, g, corridor,
+                                  shift * g.r)
                 if not lane:
                     continue
                 if smap is not None:
                     p0 = est[gid]
                     pts = [p0, *((p0[0] + a, p0[1] + b) for a, b in lane)]
                     if not _lane_clear(smap, pts, need, 0.5 * g.r):
+                        continue
+                    # the corridor runs past guiders stranded in both rows
+                    if corridor and not _robots_clear(est, gid, pts, body):
                         continue
                 return gid, style, lane
         return None

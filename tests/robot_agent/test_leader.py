@@ -241,14 +241,15 @@ def _left_row_short(c: LeaderController, cfg: AgentConfig, pusher: Neighbour) ->
 
 def test_pusher_gossip_of_a_free_side_brings_a_rear_fill() -> None:
     # Rows 1 and 2 hold 4 and 1 guiders (after an obstacle replaced row 2):
-    # the pusher, 1.2 m back and out of the leader's range-and-bearing reach,
+    # the pusher, 1.3 m back and out of the leader's range-and-bearing reach
+    # (and of G5's radio: G5 is no radio bridge for it),
     # gossips that its left (row 2's) side is free. Waiting for it would wait
     # for ever; the leader sends row 1's tail round the back to stand beside
     # it, lining up on the pusher's reading (ref P) by itself at the lane's end.
     c = LeaderController()
     cfg = config()
     s = _left_row_short(c, cfg, Neighbour("P", 0.95, math.pi))
-    s = replace(s, push_last=(2.3 - 1.2, 1.0))
+    s = replace(s, push_last=(2.3 - 1.3, 1.0))
     est = dict((i, (px, py)) for i, px, py in s.est)
     s, cmd, out = c.step(s, packet(1, neighbours=HEADS, inbox=[all_stopped(), LEFT_FREE]), cfg)
     assert s.mode == STOP_S and cmd.v == 0.0
@@ -258,10 +259,10 @@ def test_pusher_gossip_of_a_free_side_brings_a_rear_fill() -> None:
     # the lane ends behind the point beside the pusher, on row 2's (left) side
     ex, ey = o[0]["lane"][-1]
     end = (est["G5"][0] + ex, est["G5"][1] + ey)
-    assert end[0] < 2.3 - 1.2 and abs(end[1] - (1.0 + 0.25)) < 1e-6
+    assert end[0] < 2.3 - 1.3 and abs(end[1] - (1.0 + 0.25)) < 1e-6
     # once it stands there the rows gain a tail on the left
     t = s.travellers[0]
-    assert t.rear and t.target == (2.3 - 1.2, 1.25)
+    assert t.rear and t.target == (2.3 - 1.3, 1.25)
     done = gossip(("G5", radio.CODES["stop"], 2, t.n))
     s, _, _ = c.step(s, packet(2, neighbours=HEADS, inbox=[done]), cfg)
     assert s.rows == (("G1", "G2", "G3"), ("G4", "G5")) and not s.travellers
@@ -429,3 +430,99 @@ def test_outside_lane_runs_rear_to_front_by_where_guiders_stand() -> None:
     assert pts[0][1] < 0.72 - 0.2 and pts[1][1] < 0.8 - 0.2  # outside (right of) row 1
     whole = _outside_lane(rows, est, 1, 0.27, None, 0.0)
     assert [round(p[0], 1) for p in whole] == [2.2, 2.6, 3.7, 4.5]
+
+
+def test_a_guider_that_alone_relays_for_others_is_a_radio_bridge() -> None:
+    # A row stretched back behind the pusher: G3 alone links G4 and G5 to the
+    # pusher and the front, and G4 alone links G5. Ordering either away would
+    # leave those behind it unheard; the row's tail (G5), and G2, whose
+    # neighbours hear each other without it, may go.
+    from robot_agent.controllers.leader import _Radio
+
+    rows = (("G1",), ("G2", "G3", "G4", "G5"))
+    est = {"G1": (4.7, 0.75), "G2": (4.45, 1.25), "G3": (4.2, 1.25), "G4": (3.75, 1.25),
+           "G5": (3.5, 1.25)}
+    radio = _Radio.build(rows, est, (4.75, 1.0), (4.3, 1.0), 0.51)
+    assert radio.bridges() == frozenset({"G3", "G4"})
+    # G4 close enough to the pusher to be heard without G3: only G4 relays
+    est["G4"] = (3.95, 1.25)
+    assert _Radio.build(rows, est, (4.75, 1.0), (4.3, 1.0), 0.51).bridges() == frozenset({"G4"})
+
+
+def test_a_rear_fill_never_takes_the_guider_that_relays_for_the_row_behind_it() -> None:
+    # Two close boxes on alternating sides (a user's layout, near 180 s): the
+    # pusher's right side is free and the nearest left-row guider behind the
+    # pusher (G4) would cross to it, but G4 alone links the guiders behind it
+    # to the rest. Another guider goes, one that is not a bridge.
+    from robot_agent.controllers.leader import _Radio
+    from robot_agent.params import gains as _gains
+
+    smap = _close_boxes()
+    g = _gains(config(smap))
+    rows = (("G12", "G7", "G1", "G11"),
+            ("G2", "G3", "G4", "G5", "G6", "G13", "G14", "G8", "G9", "G10"))
+    est = {"G12": (4.72, 0.85), "G7": (2.57, 0.71), "G1": (2.3, 0.75), "G11": (4.47, 0.8),
+           "G2": (4.35, 1.32), "G3": (4.09, 1.27), "G4": (3.8, 1.22), "G5": (3.46, 1.16),
+           "G6": (3.2, 1.14), "G13": (2.93, 1.16), "G14": (2.67, 1.2), "G8": (2.3, 1.25),
+           "G9": (2.05, 1.25), "G10": (1.8, 1.25)}
+    push, lx, ly = (4.23, 1.08), 4.99, 1.1
+    keep = _Radio.build(rows, est, (lx, ly), push, PARAMS.comm_range).bridges()
+    assert "G4" in keep and "G10" not in keep and "G2" not in keep
+    c = LeaderController()
+    free = c._pick_rear(rows, est, 0, push, lx, ly, 0.0, smap, g)
+    assert free is not None and free[0] == "G4"
+    kept = c._pick_rear(rows, est, 0, push, lx, ly, 0.0, smap, g, keep)
+    assert kept is not None and kept[0] not in keep
+
+
+def test_a_guider_stranded_behind_the_first_box_runs_up_the_corridor_to_its_own_row() -> None:
+    # Boxes on alternating sides, close: row 1's last two guiders (G7, G1)
+    # stand behind the first box, which closes their row's outside; the second
+    # box ahead, on the left, closes every way round the leader's left. The
+    # rearmost (G1) steps into the corridor, runs up it and steps out behind
+    # the pusher and behind the part of row 1 that stands by it (G11, G12),
+    # not behind G7, then runs along that part's outside to the slot: only
+    # forward after the corridor's entry.
+    from robot_agent.controllers.leader import _lane_clear
+    from robot_agent.params import gains as _gains
+
+    smap = _close_boxes()
+    g = _gains(config(smap))
+    rows = (("G12", "G11", "G7", "G1"), ("G2", "G3", "G4"))
+    est = {"G12": (4.72, 0.85), "G11": (3.92, 0.78), "G7": (2.57, 0.71), "G1": (2.3, 0.75),
+           "G2": (4.35, 1.32), "G3": (4.09, 1.27), "G4": (3.8, 1.22)}
+    push = (4.08, 1.06)
+    c = LeaderController()
+    pick = c._pick(rows, est, 1, 4.99, 1.1, 0.0, smap, g, set(), None, push)
+    assert pick is not None and pick[0] == "G1" and pick[1] == +1
+    p0 = est["G1"]
+    pts = [p0, *((p0[0] + a, p0[1] + b) for a, b in pick[2])]
+    entry, cross, out = pts[1], pts[2], pts[3]
+    assert abs(entry[1] - 1.0) < 0.05  # into the corridor
+    assert cross[0] < est["G11"][0] - 0.2 and cross[0] < push[0] - 0.2  # behind both
+    assert cross[0] > 3.45 + g.r  # past the first box
+    assert out[1] < est["G11"][1] - 0.2  # to row 1's outside
+    assert all(pts[i + 1][0] >= pts[i][0] - 1e-9 for i in range(1, len(pts) - 1))
+    assert _lane_clear(smap, pts, g.r + g.lane_clear, 0.05)
+    # its usual lane, along its own row's outside, runs into the first box
+    lane_back = c._lane(rows, est, "G1", +1, 1, 4.99, 1.1, 0.0, push, g)
+    back = [p0, *((p0[0] + a, p0[1] + b) for a, b in lane_back)]
+    assert not _lane_clear(smap, back, g.r + g.lane_clear, 0.05)
+
+
+def test_no_E1L_once_the_pusher_s_gossip_no_longer_reaches_the_leader() -> None:
+    # Both sides guarded and the pusher within reach of its range-and-bearing
+    # sensor, but its gossip has not come through the rows for 1.5 s: no chain
+    # of radio links joins them, and going on would leave the team unheard.
+    c = LeaderController()
+    cfg = config()
+
+    def pusher_said(age: int) -> Message:
+        return Message("G1", {"kind": "gs", "t": [["P", radio.CODES["pushing"], 3, 0, age]]})
+
+    s, cmd, _ = c.step(c.initial_state(cfg),
+                       packet(neighbours=[*HEADS, PUSHER], inbox=[pusher_said(30)]), cfg)
+    assert s.mode == STOP_S and cmd.v == 0.0
+    s, cmd, _ = c.step(c.initial_state(cfg),
+                       packet(neighbours=[*HEADS, PUSHER], inbox=[pusher_said(2)]), cfg)
+    assert s.mode == MOVE and cmd.v > 0
