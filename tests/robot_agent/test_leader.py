@@ -376,6 +376,14 @@ def _close_boxes() -> StaticMap:
                      goal_radius=0.4)
 
 
+#: Between two close boxes on alternating sides (``_close_boxes``), near 180 s
+#: of a run: the left row stretched back past the first box, head first.
+LEFT_ROW = ("G2", "G3", "G4", "G5", "G6", "G13", "G14", "G8", "G9", "G10")
+LEFT_STANDS = {"G2": (4.35, 1.35), "G3": (4.08, 1.3), "G4": (3.79, 1.24), "G5": (3.46, 1.19),
+               "G6": (3.2, 1.17), "G13": (2.93, 1.18), "G14": (2.67, 1.23), "G8": (2.3, 1.25),
+               "G9": (2.05, 1.25), "G10": (1.8, 1.25)}
+
+
 def test_a_row_s_rearmost_guider_falls_back_beside_the_pusher_when_no_way_reaches_it() -> None:
     # The pusher has just passed the first box and its right side is free; the
     # right row's guiders stand ahead of it. From behind, the box closes every
@@ -388,12 +396,9 @@ def test_a_row_s_rearmost_guider_falls_back_beside_the_pusher_when_no_way_reache
 
     smap = _close_boxes()
     g = _gains(config(smap))
-    rows = (("G11", "G12", "G7", "G1"),
-            ("G2", "G3", "G4", "G5", "G6", "G13", "G14", "G8", "G9", "G10"))
+    rows = (("G11", "G12", "G7", "G1"), LEFT_ROW)
     est = {"G11": (4.45, 0.8), "G12": (4.2, 0.75), "G7": (2.56, 0.69), "G1": (2.3, 0.75),
-           "G2": (4.35, 1.35), "G3": (4.08, 1.3), "G4": (3.79, 1.24), "G5": (3.46, 1.19),
-           "G6": (3.2, 1.17), "G13": (2.93, 1.18), "G14": (2.67, 1.23), "G8": (2.3, 1.25),
-           "G9": (2.05, 1.25), "G10": (1.8, 1.25)}
+           **LEFT_STANDS}
     push = (3.43, 0.95)
     c = LeaderController()
     pick = c._pick_rear(rows, est, 0, push, 4.4, 1.08, 0.0, smap, g)
@@ -459,12 +464,9 @@ def test_a_rear_fill_never_takes_the_guider_that_relays_for_the_row_behind_it() 
 
     smap = _close_boxes()
     g = _gains(config(smap))
-    rows = (("G12", "G7", "G1", "G11"),
-            ("G2", "G3", "G4", "G5", "G6", "G13", "G14", "G8", "G9", "G10"))
+    rows = (("G12", "G7", "G1", "G11"), LEFT_ROW)
     est = {"G12": (4.72, 0.85), "G7": (2.57, 0.71), "G1": (2.3, 0.75), "G11": (4.47, 0.8),
-           "G2": (4.35, 1.32), "G3": (4.09, 1.27), "G4": (3.8, 1.22), "G5": (3.46, 1.16),
-           "G6": (3.2, 1.14), "G13": (2.93, 1.16), "G14": (2.67, 1.2), "G8": (2.3, 1.25),
-           "G9": (2.05, 1.25), "G10": (1.8, 1.25)}
+           **LEFT_STANDS}
     push, lx, ly = (4.23, 1.08), 4.99, 1.1
     keep = _Radio.build(rows, est, (lx, ly), push, PARAMS.comm_range).bridges()
     assert "G4" in keep and "G10" not in keep and "G2" not in keep
