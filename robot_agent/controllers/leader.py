@@ -554,10 +554,18 @@ class LeaderController:
             if nb.id == "P":
                 push = (x + nb.distance * math.cos(th + nb.bearing),
                         y + nb.distance * math.sin(th + nb.bearing))
-        # radio bridges at the radio's full range: at less, the model sees
-        # false bridges (paper-one-obstacle took 28 s longer with 0.85 of it)
-        keep = _Radio.build(rows, est, (x, y), push if push is not None else s.push_last,
-                            config.robot.comm_range).bridges()
+        # Radio bridges (never ordered away), worked out only on a tick that
+        # picks a guider; at the radio's full range: at less, the model sees
+        # false bridges (paper-one-obstacle took 28 s longer with 0.85 of it).
+        bridges: list[frozenset[str]] = []
+
+        def keep() -> frozenset[str]:
+            if not bridges:
+                bridges.append(_Radio.build(rows, est, (x, y),
+                                            push if push is not None else s.push_last,
+                                            config.robot.comm_range).bridges())
+            return bridges[0]
+
         sensed_obst = obst
         nolane = [False, False]
         # the first pick for each side (no guider busy yet), kept for Alg. 4
@@ -575,7 +583,7 @@ class LeaderController:
                 elif not gl[k]:
                     first_pick[k] = self._pick(rows, est, k + 1, x, y, gamma,
                                                config.static_map, g, set(), None, push,
-                                               None, keep)
+                                               None, keep())
                     if first_pick[k] is None:
                         # No guider has a clear lane into the slot: obstacles close
                         # every way (a slanted face beside it, a box at the leader's
@@ -636,7 +644,7 @@ class LeaderController:
         if mode == STOP_S and want_rear is not None and push_last is not None \
                 and not rear_busy:
             rear_pick = self._pick_rear(rows, est, want_rear, push_last, x, y, gamma,
-                                        config.static_map, g, keep)
+                                        config.static_map, g, keep())
         if mode == STOP_S and not done and guard[0] and guard[1] and not alone \
                 and not any(t.phase == "line" for t in travellers) and not rear_busy \
                 and rear_pick is None \
@@ -670,7 +678,7 @@ class LeaderController:
                     pick = first_pick[k]
                     if pick is None or busy or lanes or chase:
                         pick = self._pick(rows, est, k + 1, x, y, gamma, smap, g, busy, lanes,
-                                          push, chase, keep)
+                                          push, chase, keep())
                     if pick is None:
                         continue
                     gid, style, lane = pick
