@@ -554,6 +554,7 @@ class LeaderController:
             if nb.id == "P":
                 push = (x + nb.distance * math.cos(th + nb.bearing),
                         y + nb.distance * math.sin(th + nb.bearing))
+        push_last = push if push is not None else s.push_last
         # Radio bridges (never ordered away), worked out only on a tick that
         # picks a guider; at the radio's full range: at less, the model sees
         # false bridges (paper-one-obstacle took 28 s longer with 0.85 of it).
@@ -561,8 +562,7 @@ class LeaderController:
 
         def keep() -> frozenset[str]:
             if not bridges:
-                bridges.append(_Radio.build(rows, est, (x, y),
-                                            push if push is not None else s.push_last,
+                bridges.append(_Radio.build(rows, est, (x, y), push_last,
                                             config.robot.comm_range).bridges())
             return bridges[0]
 
@@ -601,11 +601,6 @@ class LeaderController:
             if done or not (guard[0] or guard[1]) or not robot_in[k] \
                     or rem[k] > g.resync * g.advance or obst[k]:
                 mode = STOP_S
-        push_last = s.push_last
-        for nb in percept.neighbours:
-            if nb.id == "P":
-                push_last = (x + nb.distance * math.cos(th + nb.bearing),
-                             y + nb.distance * math.sin(th + nb.bearing))
         # The pusher's own word on its flanks (gossip), when fresh: rows 1, 2.
         rep = radio.entry(table, radio.PUSHER)
         p_flank: tuple[bool, bool] | None = None
