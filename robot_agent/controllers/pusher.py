@@ -30,10 +30,17 @@ When the leader is beyond range-and-bearing reach (a chain of three
 objects is nearly as long as the reach) the pusher keeps the object ahead
 dead ahead instead (at the start it drives up to the objects that way).
 
+Wall orders (not in the paper): where the path runs 0.15 m or so from an
+obstacle, the pusher's side rays may just miss it (s_max = 0.15 m from the
+surface) while no guider fits between. The leader, whose map puts the
+obstacle there, then orders the pusher (radio, hop by hop) to count that side
+as flanked for the next ``run`` metres of its own travel (odometry).
+
 Radio: every tick the pusher gossips its state and which of its sides are
-flanked (``radio.PUSHER`` entry); the guiders pass it on to the leader, which
-orders a guider to the unflanked side (the leader's ``rear fill``) instead of
-waiting for a pusher that cannot push. It relays the guiders' gossip and the
+flanked (``radio.PUSHER`` entry, with the number of the last wall order); the
+guiders pass it on to the leader, which orders a guider to the unflanked
+side (the leader's ``rear fill``) instead of waiting for a pusher that cannot
+push. It relays the guiders' gossip and the
 leader's orders too, as a guider does: a guider behind the formation may have
 nobody else in radio reach.
 
@@ -64,6 +71,12 @@ class PusherState:
     """The team's state gossip, relayed like a guider does."""
     relayed: tuple[tuple[int, int], ...] = ()
     """Orders relayed recently (see ``radio.relay_orders``)."""
+    wall_n: int = -1
+    """Number of the last wall order (the leader's), -1 before any."""
+    wall: int = 0
+    """Flank bits of that order: sides an obstacle walls, by the leader's map."""
+    wall_run: float = 0.0
+    """How much further (odometry, m) those sides stay walled."""
 
 
 _SEC: dict[tuple[float, ...], tuple[tuple[int, ...], tuple[int, ...]]] = {}
@@ -139,6 +152,21 @@ class PusherController:
              ) -> tuple[PusherState, Command, Sequence[Payload]]:
         g = cached_gains(config)
         fl, fr, sl, sr = flanks(percept, config, g)
+        mine, relay, relayed = radio.relay_orders(radio.PUSHER, percept.inbox, state.relayed,
+                                                  percept.tick, g.retry_ticks)
+        wall_n, wall = state.wall_n, state.wall
+        wall_run = state.wall_run - abs(percept.v) * config.dt
+        for o in mine:
+            if o.get("cmd") == "wall" and o["n"] > wall_n:
+                wall_n, wall = o["n"], int(o.get("sides", 0))
+                wall_run = float(o.get("run", 0.0))
+        if wall_run > 0.0:
+            # an obstacle the rays cannot reach (just beyond s_max) but the
+            # leader's map puts beside this side: it walls the side too
+            fl = fl or bool(wall & radio.FLANK_LEFT)
+            fr = fr or bool(wall & radio.FLANK_RIGHT)
+        else:
+            wall_run = 0.0
         lead = None
         for n in percept.neighbours:
             if n.id == "L":
@@ -147,13 +175,12 @@ class PusherController:
         mode = PUSHING if (fl and fr and not packed) else STOP_S
         ticks = state.ticks + 1 if mode == state.mode else 0
         bits = (radio.FLANK_LEFT if fl else 0) | (radio.FLANK_RIGHT if fr else 0)
-        own: radio.Entry = (radio.PUSHER, radio.CODES[mode], bits, 0, 0)
+        own: radio.Entry = (radio.PUSHER, radio.CODES[mode], bits, wall_n, 0)
         table = radio.merge_gossip(state.gossip, percept.inbox, own, g.dead_ticks)
-        _, relay, relayed = radio.relay_orders(radio.PUSHER, percept.inbox, state.relayed,
-                                               percept.tick, g.retry_ticks)
         out = (radio.gossip_payload(table, g.dead_ticks), *relay)
+        new = PusherState(mode, ticks, table, relayed, wall_n, wall, wall_run)
         if mode == STOP_S:
-            return PusherState(mode, ticks, table, relayed), Command(0.0, 0.0), out
+            return new, Command(0.0, 0.0), out
         w = clamp(g.push_center_gain * (sl - sr), -g.push_center_max, g.push_center_max)
         obj = _object_bearing(percept.ranges, config.robot.sensor_angles, g.s_max)
         v = g.push_speed
@@ -174,4 +201,4 @@ class PusherController:
             # slow down over the last stretch before the objects are packed
             gap = lead.distance - chain_length(config) - g.push_pack_slack
             v = min(v, max(0.2 * g.push_speed, 2.0 * gap))
-        return PusherState(mode, ticks, table, relayed), Command(v, w), out
+        return new, Command(v, w), out

@@ -36,6 +36,11 @@ Payloads (msgpack-able dicts, finite numbers only, kept small):
     acknowledges it; every other guider relays each order it hears, once per
     ``retry`` ticks and up to :data:`MAX_HOPS` hops.
 
+``{"kind": "order", "to": "P", "n": int, "cmd": "wall", "sides": bits, "run": float, "hop": int}``
+    A wall order (:func:`wall_order`): the sides (flank bits) that an obstacle
+    on the leader's map walls beside the pusher, for the next ``run`` metres
+    of the pusher's travel; relayed like the guiders' orders.
+
 ``{"kind": "gs", "t": [[id, code, row, n, age], ...]}``
     State gossip: each guider's FSM state code (:data:`CODES`), current row
     (while it travels: the row it is bound for),
@@ -43,8 +48,9 @@ Payloads (msgpack-able dicts, finite numbers only, kept small):
     (0 from the robot itself, +1 per hop and per tick). The leader learns the
     team's states (Alg. 4's "all guiders stop") and who is alive (a killed
     guider's entry only ages) from it. The pusher gossips an entry of its
-    own, ``["P", code, flanks, 0, 0]``: ``flanks`` has bit :data:`FLANK_RIGHT`
-    set when its right side is flanked, :data:`FLANK_LEFT` its left. The
+    own, ``["P", code, flanks, n, 0]``: ``flanks`` has bit :data:`FLANK_RIGHT`
+    set when its right side is flanked, :data:`FLANK_LEFT` its left; ``n`` is
+    the number of the last wall order it executed (-1 before any). The
     guiders pass it on with theirs, so the leader learns hop by hop which
     side of the pusher a guider is missing from (E1P as the pusher sees it),
     instead of guessing from its model of the rows.
@@ -60,7 +66,7 @@ from robot_agent.interfaces import Message, Payload
 #: FSM state codes carried by gossip.
 CODES = {"stop": 0, "following-in-contact": 1, "lining-up": 2, "pushing": 3}
 
-#: The pusher's gossip entry: ``(PUSHER, CODES[mode], flank bits, 0, 0)``.
+#: The pusher's gossip entry: ``(PUSHER, CODES[mode], flank bits, last wall order, 0)``.
 PUSHER = "P"
 #: Flank bits of the pusher's entry: its right side (row 1's) and its left (row 2's).
 FLANK_RIGHT = 1
@@ -149,6 +155,13 @@ def order(to: str, n: int, cmd: str, row: int, style: int, gamma: float,
     if lane:
         p["lane"] = [[round(float(a), 4), round(float(b), 4)] for a, b in lane]
     return p
+
+
+def wall_order(n: int, sides: int, run: float) -> dict[str, Any]:
+    """A wall order for the pusher (hop 0): ``sides`` (flank bits) are walled
+    for the next ``run`` metres of its travel."""
+    return {"kind": "order", "to": PUSHER, "n": n, "cmd": "wall", "sides": int(sides),
+            "run": round(float(run), 4), "hop": 0}
 
 
 def relay_orders(

@@ -36,13 +36,13 @@ def test_E2P_guiders_on_both_sides_push() -> None:
     assert s.mode == PUSHING and cmd.v > 0
     # it tells the leader, by gossip, its state and that both sides are flanked
     assert out == ({"kind": "gs", "t": [["P", CODES["pushing"], FLANK_LEFT | FLANK_RIGHT,
-                                         0, 0]]},)
+                                         -1, 0]]},)
 
 
 def test_pusher_gossips_its_free_side() -> None:
     c = PusherController()
     _, _, out = c.step(c.initial_state(CFG), packet(ring(am90=0.05), [FAR_LEADER]), CFG)
-    assert out[0]["t"] == [["P", CODES["stop"], FLANK_RIGHT, 0, 0]]
+    assert out[0]["t"] == [["P", CODES["stop"], FLANK_RIGHT, -1, 0]]
 
 
 def test_E2P_an_obstacle_replaces_a_row() -> None:
@@ -97,3 +97,29 @@ def test_pusher_relays_gossip_and_orders() -> None:
     assert ["G9", CODES["following-in-contact"], 1, 4, 1] in table
     relayed = [p for p in out if p.get("kind") == "order"]
     assert relayed and relayed[0]["to"] == "G9" and relayed[0]["hop"] == 1
+
+
+def test_a_wall_order_walls_a_side_for_its_run_of_the_pusher_s_own_travel() -> None:
+    # The left side's rays read nothing (an obstacle 0.16 m away, just beyond
+    # s_max), the right is flanked: the pusher stands. The leader's wall order
+    # (relayed by G3) walls the left: it pushes, acknowledges the order in its
+    # gossip, and stands again once it has driven the order's run.
+    c = PusherController()
+    order = Message("G3", {**radio.wall_order(7, FLANK_LEFT, 0.1), "hop": 1})
+    s, _, _ = c.step(c.initial_state(CFG), packet(ring(am90=0.05), [FAR_LEADER]), CFG)
+    assert s.mode == STOP_S
+    s, cmd, out = c.step(s, replace(packet(ring(am90=0.05), [FAR_LEADER]), inbox=(order,)),
+                         CFG)
+    assert s.mode == PUSHING and cmd.v > 0
+    assert out[0]["t"] == [["P", CODES["pushing"], FLANK_LEFT | FLANK_RIGHT, 7, 0]]
+    moving = replace(packet(ring(am90=0.05), [FAR_LEADER]), v=0.1)  # 5 mm a tick
+    for _ in range(19):
+        s, _, _ = c.step(s, moving, CFG)
+    assert s.mode == PUSHING
+    s, _, _ = c.step(s, moving, CFG)
+    s, cmd, _ = c.step(s, moving, CFG)
+    assert s.mode == STOP_S and cmd.v == 0.0
+    # an order addressed to a guider is relayed, not obeyed
+    other = Message("G3", {**radio.wall_order(8, FLANK_LEFT, 1.0), "to": "G4"})
+    s, _, out = c.step(s, replace(packet(ring(am90=0.05), [FAR_LEADER]), inbox=(other,)), CFG)
+    assert s.mode == STOP_S and out[1]["to"] == "G4" and out[1]["hop"] == 1
