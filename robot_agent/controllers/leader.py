@@ -106,6 +106,26 @@ out behind the part of the lane's row that stands by the pusher, not behind
 that row's stranded tail, and may run a little off the corridor's line to
 pass guiders standing close to it.
 
+Boxes on alternating sides, close together (not in the paper). Three more
+rules, each from a deadlock seen in ``alternating`` (0.9 m between boxes):
+
+* Fill ahead (:meth:`LeaderController._pick_ahead`). Past the first box, the
+  row it stranded is fed round the leader's front, a way the second box is
+  about to close; the corridor behind the pusher opens only once the pusher
+  is past the first box. At the last stop before the front closes, the other
+  row's tails fill the slots of that side the leader will reach in between,
+  nearest first, each lining up by itself at the slot's map point.
+* Wall orders (``radio.wall_order``). Beside the second box the pusher's
+  rays (s_max = 0.15 m) may just miss it, 0.16 m off, with no room for a
+  guider: it would wait for a flank for ever. The leader, whose map has the
+  box there, orders it to count that side as flanked for the box's length.
+* Gathers (:meth:`LeaderController._pick_gather`). The row stranded behind
+  the second box hangs on the pusher alone (:func:`_hanging`): when it moves
+  on, the row is unheard and taken for dead. Before the team goes on (no
+  E1L, no wall order), the row's furthest guider runs up the corridor and
+  stands across from the row's nearest one, a link the model counts on
+  (:data:`_LINK`), kept there while the row would hang without it.
+
 Keeping the radio (not in the paper; orders and gossip hop along the rows).
 The leader keeps a radio graph of its model (:class:`_Radio`: itself, the
 pusher, the guiders where it has them standing, linked within radio range).
@@ -160,6 +180,12 @@ class Traveller:
     still: int = 0
     """Ticks the leader has seen it stand still (at its lane's end, short of
     the lining-up reach because the leader moved on after the order)."""
+    ahead: bool = False
+    """A fill ahead (with ``rear``: it lines up by itself at ``target``, a
+    slot the leader has yet to reach) and joins its row ahead of the head."""
+    relay: bool = False
+    """A gather (with ``rear``): it stands where it links guiders that hang
+    on the pusher alone, and is kept there (``LeaderState.relays``)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -188,6 +214,10 @@ class LeaderState:
     """Where the pusher was last seen (range and bearing), map frame."""
     pusher_heard: bool = False
     """The pusher's gossip has reached the leader at least once."""
+    wall: tuple[int, int, float] | None = None
+    """The wall order the pusher has yet to acknowledge: (n, sides, run)."""
+    relays: tuple[str, ...] = ()
+    """Guiders a gather placed as radio links (see ``Traveller.relay``)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -319,6 +349,17 @@ def _robots_clear(est: dict[str, Point], skip: str, pts: Sequence[Point], need: 
 #: own row towards the other when guiders stand close to the corridor's line.
 _ROUTES = ((False, 0.0), (True, 0.0), (True, 0.5), (True, 1.0), (True, -0.5))
 
+#: A radio link the model counts on, as a fraction of the reach: its guider
+#: positions are a few cm off (rows 2r + eps = 0.25 m apart across the corridor
+#: stand 0.5 m apart, within 0.54 m of 0.6).
+_LINK = 0.9
+
+#: How far ahead (m) a wall order's run is looked for on the map.
+_WALL_LOOK = 4.0
+
+#: How many slots ahead a fill ahead looks (:meth:`LeaderController._pick_ahead`).
+_AHEAD_MAX = 5
+
 
 @dataclass(frozen=True, slots=True)
 class _Radio:
@@ -353,6 +394,12 @@ class _Radio:
                     seen.add(b)
                     todo.append(b)
 
+    def reach(self) -> frozenset[str]:
+        """The ids the leader's node is joined to."""
+        seen: set[int] = set()
+        self._spread(0, seen)
+        return frozenset(self.ids[a] for a in seen)
+
     def pieces(self, skip: int = -1) -> int:
         seen = {skip}
         count = 0
@@ -372,6 +419,23 @@ class _Radio:
         return frozenset(self.ids[a] for a in range(len(self.ids))
                          if self.ids[a] not in ("L", "P") and self.adj[a]
                          and self.pieces(a) > whole)
+
+
+def _hanging(rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
+             leader: Point, push: Point | None, config: AgentConfig, g: Gains,
+             without: str | None = None) -> frozenset[str]:
+    """Standing guiders the model's radio joins to the leader only through
+    the pusher or links longer than :data:`_LINK` of the reach: a row
+    stranded behind an obstacle the pusher is passing. When the pusher moves
+    on, or the model is a few cm off, they are unheard and taken for dead.
+    ``without``: as if that guider had left."""
+    if without is not None:
+        rows = (tuple(i for i in rows[0] if i != without),
+                tuple(i for i in rows[1] if i != without))
+    reach = config.robot.comm_range
+    full = _Radio.build(rows, est, leader, push, reach).reach()
+    strict = _Radio.build(rows, est, leader, None, _LINK * reach).reach()
+    return full - strict - {"L", "P"}
 
 
 def _corridor_entry(own: Sequence[str], est: dict[str, Point], gid: str, gamma: float,
@@ -518,6 +582,7 @@ class LeaderController:
                 travellers.append(Traveller(rv[0], k + 1, 1 if k == 0 else -1, phase, rv[3],
                                             s.phis[k], tick))
         # --- travellers that have lined up become heads
+        relays = [i for i in s.relays if i not in dead_t]
         still: list[Traveller] = []
         for t in travellers:
             e = radio.entry(table, t.id)
@@ -526,10 +591,21 @@ class LeaderController:
                 # stopped by itself (its end of the row unknown: the tail)
                 k = t.row - 1
                 others = tuple(i for i in rows[1 - k] if i != t.id)
-                if t.phase != "line":
+                if t.ahead:
+                    # in the row by where it stands: ahead of the heads it passed
+                    est[t.id] = t.target
+                    along_t = t.target[0] * math.cos(s.gamma) + t.target[1] * math.sin(s.gamma)
+                    rest = [i for i in rows[k] if i != t.id]
+                    at = next((n for n, i in enumerate(rest) if i in est and
+                               est[i][0] * math.cos(s.gamma) + est[i][1] * math.sin(s.gamma)
+                               < along_t), len(rest))
+                    mine = (*rest[:at], t.id, *rest[at:])
+                elif t.phase != "line":
                     mine = tuple(i for i in rows[k] if i != t.id)
                     if t.rear:
                         est[t.id] = t.target
+                        if t.relay:
+                            relays.append(t.id)
                     elif mine and mine[-1] in est:
                         est[t.id] = _behind(est, mine[-1], s.gamma, off)
                     mine = mine + (t.id,)
@@ -562,8 +638,11 @@ class LeaderController:
 
         def keep() -> frozenset[str]:
             if not bridges:
-                bridges.append(_Radio.build(rows, est, (x, y), push_last,
-                                            config.robot.comm_range).bridges())
+                b = _Radio.build(rows, est, (x, y), push_last, config.robot.comm_range).bridges()
+                # a gather's relay while those it links would hang without it
+                b |= {i for i in relays if _hanging(rows, est, (x, y), push_last, config, g,
+                                                    without=i)}
+                bridges.append(frozenset(b))
             return bridges[0]
 
         sensed_obst = obst
@@ -582,7 +661,7 @@ class LeaderController:
                     gl[k] = ol[k] = True
                 elif not gl[k]:
                     first_pick[k] = self._pick(rows, est, k + 1, x, y, gamma,
-                                               config.static_map, g, set(), None, push,
+                                               config.static_map, g, set(), None, push_last,
                                                None, keep())
                     if first_pick[k] is None:
                         # No guider has a clear lane into the slot: obstacles close
@@ -640,14 +719,46 @@ class LeaderController:
                 and not rear_busy:
             rear_pick = self._pick_rear(rows, est, want_rear, push_last, x, y, gamma,
                                         config.static_map, g, keep())
+        ahead_pick = None
+        if mode == STOP_S and not done and guard[0] and guard[1] and not alone \
+                and not rear_busy and rear_pick is None and push_last is not None \
+                and config.static_map is not None:
+            ahead_pick = self._pick_ahead(rows, est, path, seg, x, y, gamma, push_last,
+                                          config.static_map, g, keep)
+        gather = None
+        if mode == STOP_S and not done and guard[0] and guard[1] and not alone \
+                and not rear_busy and rear_pick is None and ahead_pick is None \
+                and push_last is not None and config.static_map is not None:
+            hang = _hanging(rows, est, (x, y), push_last, config, g)
+            if hang:
+                gather = self._pick_gather(rows, est, hang, push_last, x, y, gamma,
+                                           config.static_map, g, config.robot.comm_range)
         if mode == STOP_S and not done and guard[0] and guard[1] and not alone \
                 and not any(t.phase == "line" for t in travellers) and not rear_busy \
-                and rear_pick is None \
+                and rear_pick is None and ahead_pick is None and gather is None \
                 and (self._pusher_near(percept, config, g)
                      or self._pusher_unflanked(rows, est, push_last, x, y, gamma, config, g)):
             mode = MOVE  # E1L
         # --- Algorithm 4 (orders), only in stop
         next_n = s.next_n
+        # Wall orders: a side the pusher finds free (it stands) that an
+        # obstacle on the map walls, just beyond its rays' reach
+        wall = s.wall
+        if wall is not None and rep is not None and rep[3] >= wall[0]:
+            wall = None
+        if wall is None and gather is None and p_flank is not None and rep is not None \
+                and rep[1] == radio.CODES["stop"] and push_last is not None \
+                and config.static_map is not None:
+            sides, run = 0, math.inf
+            for k in (0, 1):
+                d = 0.0 if p_flank[k] else self._walled_run(config.static_map, push_last,
+                                                               gamma, k, config, g)
+                if d > 0.0:
+                    sides |= radio.FLANK_RIGHT if k == 0 else radio.FLANK_LEFT
+                    run = min(run, d)
+            if sides:
+                wall = (next_n, sides, run)
+                next_n += 1
         phis = list(s.phis)
         smap = config.static_map
         alive_guiders = [a for a in table if a[0] not in dead_t and a[0] != radio.PUSHER]
@@ -662,6 +773,16 @@ class LeaderController:
                                         wrap(gamma if from_behind else gamma + math.pi), tick,
                                         lane, True, tgt))
             next_n += 1
+        if mode == STOP_S and not travellers and all_stop and gather is not None:
+            gid, k, style, lane, tgt = gather
+            travellers.append(Traveller(gid, k + 1, style, "fic", next_n, gamma, tick, lane,
+                                        True, tgt, relay=True))
+            next_n += 1
+        if mode == STOP_S and not travellers and all_stop and ahead_pick is not None:
+            gid, k, style, lane, tgt, phi = ahead_pick
+            travellers.append(Traveller(gid, k + 1, style, "fic", next_n, phi, tick, lane,
+                                        True, tgt, ahead=True))
+            next_n += 1
         if mode == STOP_S and not done:
             if not travellers and all_stop:
                 busy: set[str] = set()
@@ -673,7 +794,7 @@ class LeaderController:
                     pick = first_pick[k]
                     if pick is None or busy or lanes or chase:
                         pick = self._pick(rows, est, k + 1, x, y, gamma, smap, g, busy, lanes,
-                                          push, chase, keep())
+                                          push_last, chase, keep())
                     if pick is None:
                         continue
                     gid, style, lane = pick
@@ -727,16 +848,19 @@ class LeaderController:
                 goal = (t.target[0] - est[t.id][0], t.target[1] - est[t.id][1])
             orders.append(radio.order(t.id, t.n, t.phase, t.row, t.style, gamma, t.phi,
                                       t.lane if t.phase == "fic" else (),
-                                      "P" if t.rear else "L", t.rear, goal))
+                                      "P" if t.rear and not t.ahead else "L", t.rear, goal))
         new = replace(
             s, mode=mode, seg=seg, done=done, gamma=gamma, rows=rows,
             est=tuple(sorted((i, p[0], p[1]) for i, p in est.items())),
             travellers=tuple(travellers), gossip=table, dead=dead_t, next_n=next_n,
             phis=(phis[0], phis[1]), ticks=s.ticks + 1 if mode == s.mode else 0,
-            push_last=push_last, pusher_heard=s.pusher_heard or rep is not None,
+            push_last=push_last, pusher_heard=s.pusher_heard or rep is not None, wall=wall,
+            relays=tuple(i for i in relays if i in rows[0] or i in rows[1]),
         )
         out.append(self._beacon(new))
         out.extend(orders)
+        if wall is not None:
+            out.append(radio.wall_order(*wall))
         return new, cmd, out
 
     # ------------------------------------------------------------------ helpers
@@ -774,6 +898,26 @@ class LeaderController:
         if math.hypot(x - push[0], y - push[1]) > LeaderController._reach(rows, config, g):
             return False
         return LeaderController._model_free_side(rows, est, push, gamma, config, g) is not None
+
+    @staticmethod
+    def _walled_run(smap: StaticMap, push: Point, gamma: float, k: int, config: AgentConfig,
+                    g: Gains) -> float:
+        """How far along gamma from ``push`` an obstacle on the map walls the
+        pusher's side k (0: right): the gap between the pusher's side and it
+        is narrower than any object and than a guider; 0 if it is not walled
+        there."""
+        sk = _row_sign(k + 1)
+        gap = min([2 * g.r, *(2 * o for o in config.object_radii)])
+        step = 0.5 * g.r
+        ux, uy = math.cos(gamma), math.sin(gamma)
+        nx, ny = sk * -uy, sk * ux
+        d = 0.0
+        while d < _WALL_LOOK:
+            px, py = push[0] + d * ux + g.r * nx, push[1] + d * uy + g.r * ny
+            if planner.clearance(smap, px, py) >= gap:
+                break
+            d += step
+        return d
 
     @staticmethod
     def _model_free_side(rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
@@ -1000,6 +1144,173 @@ class LeaderController:
                     return gid, style_behind, lane, tgt
         return self._fall_back(mine, est, k, push, x, y, gamma, smap, g, keep)
 
+    def _pick_ahead(self, rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
+                    path: Sequence[Point], seg: int, x: float, y: float, gamma: float,
+                    push: Point, smap: StaticMap, g: Gains,
+                    keep: Callable[[], frozenset[str]]
+                    ) -> tuple[str, int, int, tuple[Point, ...], Point, float] | None:
+        """A fill ahead: (guider, side k, style, lane, target, phi), or None.
+
+        Boxes on alternating sides, close together: side k's row is stranded
+        behind the first box, and its slots beyond are filled round the
+        leader's front, a way the second box (ahead, on the other side) is
+        about to close. Until the pusher is far enough past the first box for
+        the stranded guiders to come up the corridor behind it, side k would
+        then get nobody: the leader stops there for ever, short of the
+        pusher's room to move on. So at the last stop before that way
+        closes (it is clear from here, not from one advance on, and there no
+        guider has any lane to side k's slot), the leader fills, one trip at
+        a time and nearest first (each within radio reach of the one before),
+        the slots of side k it will reach before the corridor opens:
+        the other row's tail runs round its front and along side k's outside
+        and lines up by itself at the map point of that slot (a rear fill's
+        order, with the leader as its reference). It goes on once they stand."""
+        off = 2 * g.r + g.eps
+        width = 2 * g.r + g.s_desired
+        need = g.r + g.lane_clear
+        body = 2 * g.r + 0.25 * g.eps
+        _, _, s0, _ = planner.project(path, x, y, seg)
+        nxt = [planner.point_at(path, s0 + i * g.advance) for i in range(1, _AHEAD_MAX + 1)]
+        for k in (0, 1):
+            other = 1 - k
+            theirs = [i for i in rows[other] if i in est]
+            mine = [i for i in rows[k] if i in est]
+            if len(theirs) < 3 or len(theirs) - len(mine) < 2:
+                continue
+            x1, y1, g1 = nxt[0]
+            s1 = slot_map(x1, y1, g1, k + 1, off)
+            if planner.clearance(smap, s1[0], s1[1]) < need:
+                continue
+            sj = _row_sign(other + 1)
+            gid = theirs[-1]
+            style = 1 if other == 0 else -1  # along the other row's outside
+            p0 = est[gid]
+            # (the fills ahead already standing there: it crosses ahead of them)
+            along0 = _frame(x, y, gamma)[0]
+            filled = [along0(est[i]) for i in mine if along0(est[i]) >= 0.5 * g.advance]
+            now = self._round_front(rows, est, gid, other, x, y, gamma, smap, g,
+                                    max(filled, default=0.0) + width)
+            if now is None or self._round_front(rows, est, gid, other, x1, y1, g1, smap,
+                                                g) is not None:
+                continue  # no way round now, or still one at the next stop
+            dx, dy = x1 - x, y1 - y
+            base = tuple(i for i in rows[k] if i not in est or along0(est[i]) < 0.5 * g.advance)
+            rows_b = (base, rows[1]) if k == 0 else (rows[0], base)
+            if self._pick(rows_b, est, k + 1, x1, y1, g1, smap, g, set(), None,
+                          (push[0] + dx, push[1] + dy), None, keep()) is not None:
+                continue  # somebody will have a lane there
+            # the slots to fill: up to the first stop with the corridor open
+            # behind the pusher (room for a guider to step out to side k)
+            want: list[tuple[Point, float]] = []
+            for qx, qy, qg in nxt:
+                sq = slot_map(qx, qy, qg, k + 1, off)
+                if planner.clearance(smap, sq[0], sq[1]) < need:
+                    break
+                along, lateral, pt = _frame(qx, qy, qg)
+                pq = (push[0] + qx - x, push[1] + qy - y)
+                a_c = along(pq) - width
+                if _lane_clear(smap, [pt(a_c, lateral(pq)), pt(a_c, -sj * (off + width))],
+                               need, 0.5 * g.r):
+                    break
+                want.append((sq, qg))
+            if gid in keep():
+                continue
+            _, _, pt0 = _frame(x, y, gamma)
+            # the nearest slot not yet filled: each stands within radio reach
+            # of the one before
+            todo = [(sq, qg) for sq, qg in want if not any(
+                math.hypot(est[i][0] - sq[0], est[i][1] - sq[1]) < 0.5 * off for i in mine)]
+            if not todo:
+                continue
+            sq, qg = todo[0]
+            pts = [*now, pt0(along0(sq), -sj * (off + width))]
+            if not (_lane_clear(smap, [*pts, sq], need, 0.5 * g.r)
+                    and _robots_clear(est, gid, [*pts, sq], body)):
+                continue
+            lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
+            phi = wrap(qg - _row_sign(k + 1) * 0.5 * math.pi)
+            return gid, k, style, lane, sq, phi
+        return None
+
+    def _pick_gather(self, rows: tuple[tuple[str, ...], tuple[str, ...]],
+                     est: dict[str, Point], hang: frozenset[str], push: Point, x: float,
+                     y: float, gamma: float, smap: StaticMap, g: Gains, comm: float
+                     ) -> tuple[str, int, int, tuple[Point, ...], Point] | None:
+        """A gather: (guider, side k, style, lane, target), or None.
+
+        Guiders ``hang`` on the pusher alone (:func:`_hanging`): a row
+        stranded behind the second of two boxes on alternating sides while
+        the pusher passes it. Before the team goes on, the one of them
+        furthest from the pusher runs up the corridor behind the pusher and
+        stands on the other side abreast of the one nearest it (joining that
+        row as its tail), within :data:`_LINK` of it and of a guider joined
+        to the leader: a link that holds when the pusher moves. It is kept
+        there while those it links would hang without it."""
+        off = 2 * g.r + g.eps
+        width = 2 * g.r + g.s_desired
+        need = g.r + g.lane_clear
+        body = 2 * g.r + 0.25 * g.eps
+        link = _LINK * comm
+        along, lateral, pt = _frame(x, y, gamma)
+        for kh in (0, 1):
+            mine = [i for i in rows[kh] if i in hang and i in est]
+            if not mine:
+                continue
+            k = 1 - kh
+            sk = _row_sign(k + 1)
+            anchor = min(mine, key=lambda i: math.hypot(est[i][0] - push[0],
+                                                        est[i][1] - push[1]))
+            joined = [est[i] for r in rows for i in r if i in est and i not in hang]
+            gid = max(mine, key=lambda i: math.hypot(est[i][0] - push[0], est[i][1] - push[1]))
+            p0 = est[gid]
+            entry = _corridor_entry(rows[kh], est, gid, gamma, kh + 1, off)
+            cu = math.atan2(push[1] - entry[1], push[0] - entry[0])
+            cx, cy = math.cos(cu), math.sin(cu)
+            style = 1 if k == 0 else -1
+            for shift in (0.0, 0.5 * off, -0.5 * off, off):
+                tgt = pt(along(est[anchor]) + shift, lateral(push) + sk * off)
+                if along(tgt) > along(push) - width:
+                    continue  # behind the pusher only
+                if math.hypot(tgt[0] - est[anchor][0], tgt[1] - est[anchor][1]) >= link \
+                        or not any(math.hypot(tgt[0] - q[0], tgt[1] - q[1]) < link
+                                   for q in joined):
+                    continue
+                q = (tgt[0] - width * cx, tgt[1] - width * cy)
+                t_c = (q[0] - entry[0]) * cx + (q[1] - entry[1]) * cy
+                if t_c <= 0:
+                    continue
+                c = (entry[0] + t_c * cx, entry[1] + t_c * cy)
+                pts = [p0, entry, c, q]
+                if not (_lane_clear(smap, [*pts, tgt], need, 0.5 * g.r)
+                        and _robots_clear(est, gid, [*pts, tgt], body)
+                        and self._gap_clear(smap, est, rows, style, c, q, g, gid)):
+                    continue
+                lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
+                return gid, k, style, lane, tgt
+        return None
+
+    def _round_front(self, rows: tuple[tuple[str, ...], tuple[str, ...]],
+                     est: dict[str, Point], gid: str, other: int, x: float, y: float,
+                     gamma: float, smap: StaticMap, g: Gains, fr: float = 0.0
+                     ) -> list[Point] | None:
+        """Row ``other``'s guider ``gid``: its lane along its row's outside and
+        across the front of a leader at (x, y) heading gamma, ``fr`` ahead of
+        it (at least 2r + s_desired + r), to the other side's outside (map
+        points, from where it stands); None if the map closes it."""
+        off = 2 * g.r + g.eps
+        width = 2 * g.r + g.s_desired
+        fr = max(fr, 2 * g.r + g.s_desired + g.r)
+        sj = _row_sign(other + 1)
+        style = 1 if other == 0 else -1
+        lane = self._lane(rows, est, gid, style, other + 1, x, y, gamma, None, g)
+        if not lane:
+            return None
+        _, _, pt = _frame(x, y, gamma)
+        p0 = est[gid]
+        pts = [p0, *((p0[0] + a, p0[1] + b) for a, b in lane),
+               pt(fr, sj * (off + width)), pt(fr, -sj * (off + width))]
+        return pts if _lane_clear(smap, pts, need=g.r + g.lane_clear, step=0.5 * g.r) else None
+
     @staticmethod
     def _fall_back(mine: Sequence[str], est: dict[str, Point], k: int, push: Point, x: float,
                    y: float, gamma: float, smap: StaticMap | None, g: Gains,
@@ -1083,10 +1394,36 @@ class LeaderController:
                     if not _lane_clear(smap, pts, need, 0.5 * g.r):
                         continue
                     # the corridor runs past guiders stranded in both rows
-                    if corridor and not _robots_clear(est, gid, pts, body):
+                    if corridor and not (_robots_clear(est, gid, pts, body)
+                                         and self._gap_clear(smap, est, rows, style, pts[2],
+                                                             pts[3], g, gid)):
                         continue
                 return gid, style, lane
         return None
+
+    @staticmethod
+    def _gap_clear(smap: StaticMap, est: dict[str, Point],
+                   rows: tuple[tuple[str, ...], tuple[str, ...]], style: int, a: Point,
+                   b: Point, g: Gains, skip: str = "") -> bool:
+        """A corridor lane's step out, from ``a`` to ``b``, just behind lane
+        row j's guiders standing by the pusher and past the corner of the
+        obstacle behind them: room for a follower between the two, which
+        keeps s_desired from one and turns away from anything within
+        ``fic_free_block`` on its front diagonal (half of that abreast). The
+        map and the model each let a narrower gap pass, and the follower
+        would wait in it for ever: at 0.31 m between a box's corner and a
+        guider's body it did."""
+        ids = [est[i] for i in rows[0 if style > 0 else 1] if i in est and i != skip]
+        if not ids:
+            return True
+        gap = 2 * g.r + g.s_desired + 0.5 * g.fic_free_block
+        n = max(1, math.ceil(math.hypot(b[0] - a[0], b[1] - a[1]) / (0.5 * g.r)))
+        for i in range(n + 1):
+            px, py = a[0] + (b[0] - a[0]) * i / n, a[1] + (b[1] - a[1]) * i / n
+            d = min(math.hypot(qx - px, qy - py) for qx, qy in ids) - g.r
+            if d + planner.clearance(smap, px, py) < gap:
+                return False
+        return True
 
     def _candidates(self, rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
                     row: int, x: float, y: float, gamma: float, smap: StaticMap | None,

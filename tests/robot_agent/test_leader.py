@@ -528,3 +528,152 @@ def test_no_E1L_once_the_pusher_s_gossip_no_longer_reaches_the_leader() -> None:
     s, cmd, _ = c.step(c.initial_state(cfg),
                        packet(neighbours=[*HEADS, PUSHER], inbox=[pusher_said(2)]), cfg)
     assert s.mode == MOVE and cmd.v > 0
+
+
+def _alternating() -> StaticMap:
+    """tests/scenarios/layouts/alternating.toml: a box on the right, then
+    0.9 m further on one on the left, each 0.15 m from its wall."""
+    first = ((2.6, 0.15), (3.4, 0.15), (3.4, 0.75), (2.6, 0.75))
+    second = ((4.3, 1.25), (5.1, 1.25), (5.1, 1.85), (4.3, 1.85))
+    return StaticMap(size=(7.0, 2.0), obstacles=(first, second), goal=(6.3, 1.0),
+                     goal_radius=0.4)
+
+
+#: ``alternating`` at 112 s: the leader just past the first box; the right
+#: row's head came round the front, the rest of it stands behind the box.
+AHEAD_ROWS = (("G14", "G1", "G2"),
+              ("G3", "G4", "G5", "G6", "G7", "G8", "G9", "G10", "G11", "G12", "G13"))
+AHEAD_STANDS = {"G14": (3.62, 0.75), "G1": (2.3, 0.75), "G2": (2.05, 0.75),
+                **{f"G{i}": (3.62 - 0.265 * (i - 3), 1.25) for i in range(3, 14)}}
+
+
+def test_the_leader_fills_ahead_before_the_second_box_closes_the_way_round_its_front() -> None:
+    # From here a guider of the left row can still run round the leader's
+    # front to the right side; one advance on, the second box closes that way,
+    # the right row's own guiders stand behind the first box, and the pusher
+    # is not yet far enough past it for them to come up the corridor. The
+    # left row's tail goes now, round the front and along the right side's
+    # outside, to the next right slot on the path (nearest first), and lines
+    # up there by itself.
+    from robot_agent.controllers.leader import _lane_clear
+    from robot_agent.params import gains as _gains
+
+    smap = _alternating()
+    g = _gains(config(smap))
+    c = LeaderController()
+    path = ((2.3, 1.0), (6.3, 1.0), (6.7, 1.0))
+    push = (2.9, 1.0)
+    est = dict(AHEAD_STANDS)
+    pick = c._pick_ahead(AHEAD_ROWS, est, path, 0, 3.62, 1.0, 0.0, push, smap, g, frozenset)
+    assert pick is not None
+    gid, k, style, lane, tgt, phi = pick
+    assert (gid, k, style) == ("G13", 0, -1)  # the left tail, to row 1, along row 2's outside
+    assert math.hypot(tgt[0] - (3.62 + g.advance), tgt[1] - 0.75) < 1e-9
+    assert abs(phi - math.pi / 2) < 1e-9  # lines up from outside the row
+    p0 = est[gid]
+    pts = [p0, *((p0[0] + a, p0[1] + b) for a, b in lane)]
+    assert max(p[1] for p in pts) > 1.45 and pts[-1][1] < 0.55  # left outside, then right
+    assert _lane_clear(smap, [*pts, tgt], g.r + g.lane_clear, 0.05)
+    # once it stands there, the next slot is filled, by the next tail
+    rows = (("G13", *AHEAD_ROWS[0]), AHEAD_ROWS[1][:-1])
+    est["G13"] = tgt
+    nxt = c._pick_ahead(rows, est, path, 0, 3.62, 1.0, 0.0, push, smap, g, frozenset)
+    assert nxt is not None and nxt[0] == "G12"
+    assert math.hypot(nxt[4][0] - (3.62 + 2 * g.advance), nxt[4][1] - 0.75) < 1e-9
+    # without the second box the way round the front stays open: no fill ahead
+    first_only = replace(smap, obstacles=smap.obstacles[:1])
+    assert c._pick_ahead(AHEAD_ROWS, dict(AHEAD_STANDS), path, 0, 3.62, 1.0, 0.0, push,
+                         first_only, g, frozenset) is None
+
+
+def test_a_corridor_lane_needs_room_for_a_follower_between_a_box_corner_and_a_guider() -> None:
+    # Stepping out of the corridor at x = 3.54, 0.14 m past the first box's
+    # corner and 0.27 m behind a guider standing at (3.81, 0.72): the map
+    # (0.125 m) and the guider (0.2125 m) each let it pass, but a follower
+    # between them keeps s_desired from one and turns away from the other: it
+    # waited there for ever. 0.2 m further on there is room.
+    from robot_agent.params import gains as _gains
+
+    smap = _alternating()
+    g = _gains(config(smap))
+    rows = (("G11", "G12"), ("G2",))
+    est = {"G11": (4.7, 0.75), "G12": (3.81, 0.72), "G2": (3.92, 1.25)}
+    assert not LeaderController._gap_clear(smap, est, rows, +1, (3.54, 0.98), (3.54, 0.47), g)
+    # (the follower's own place in the model is no guider in its way)
+    assert LeaderController._gap_clear(smap, est, rows, +1, (3.54, 0.98), (3.54, 0.47), g,
+                                       "G12")
+    est["G12"] = (4.01, 0.72)
+    assert LeaderController._gap_clear(smap, est, rows, +1, (3.74, 0.98), (3.74, 0.47), g)
+
+
+def test_a_wall_order_tells_the_pusher_of_a_box_just_beyond_its_rays() -> None:
+    # The pusher stands beside the second box, 0.16 m from it (its rays reach
+    # 0.15 m), its right flanked: it says its left is free. No guider fits
+    # there; the map walls it. The leader orders the pusher (hop by hop) to
+    # count its left as flanked for the rest of the box, and stops repeating
+    # the order once the pusher's gossip acknowledges it.
+    smap = _alternating()
+    cfg = config(smap)
+    c = LeaderController()
+    said = Message("G1", {"kind": "gs", "t": [["P", radio.CODES["stop"], radio.FLANK_RIGHT,
+                                                -1, 2]]})
+    pusher = Neighbour("P", 0.85, math.pi)
+    s, _, out = c.step(c.initial_state(cfg), packet(neighbours=[*HEADS, pusher], inbox=[said],
+                                                    x=5.29, y=0.99), cfg)
+    walls = [o for o in orders(out) if o["cmd"] == "wall"]
+    assert len(walls) == 1 and walls[0]["to"] == "P" and walls[0]["sides"] == radio.FLANK_LEFT
+    # from the pusher (4.44) to just past the box's end (5.1)
+    assert 0.65 < walls[0]["run"] < 0.85
+    n = walls[0]["n"]
+    ack = Message("G1", {"kind": "gs", "t": [["P", radio.CODES["pushing"], 3, n, 2]]})
+    s, _, out = c.step(s, packet(1, neighbours=[*HEADS, pusher], inbox=[ack], x=5.29, y=0.99),
+                       cfg)
+    assert not [o for o in orders(out) if o["cmd"] == "wall"]
+    # with no box there the pusher's free side stays free
+    s, _, out = c.step(c.initial_state(config()),
+                       packet(neighbours=[*HEADS, pusher], inbox=[said], x=5.29, y=0.99),
+                       config())
+    assert not [o for o in orders(out) if o["cmd"] == "wall"]
+
+
+#: ``alternating`` at 222 s: the pusher beside the second box's start, the left
+#: row stranded behind it and the right row ahead, the first box far behind.
+GATHER_ROWS = (("G11", "G12", "G13", "G14", "G1"),
+               ("G2", "G3", "G4", "G5", "G6", "G7", "G8", "G9", "G10"))
+GATHER_STANDS = {"G1": (2.3, 0.75), "G11": (4.97, 0.75), "G12": (4.71, 0.75),
+                 "G13": (4.44, 0.75), "G14": (4.18, 0.75),
+                 **{f"G{i}": (3.92 - 0.265 * (i - 2), 1.25) for i in range(2, 11)}}
+
+
+def test_guiders_that_hang_on_the_pusher_alone_are_gathered_before_it_moves_on() -> None:
+    # The left row's head (G2) is the nearest of its row to the rest: 0.59 m
+    # from the pusher, 0.56 m from G14, at the edge of the radio's 0.6 m. The
+    # pusher moving on would leave the row unheard, taken for dead. The row's
+    # furthest guider (G10) runs up the corridor and stands across from G2, in
+    # the right row's line, 0.5 m from G2 and 0.26 m from G14: once it stands
+    # there, the row hangs on it, and it is kept.
+    from robot_agent.controllers.leader import _hanging, _lane_clear
+    from robot_agent.params import gains as _gains
+
+    smap = _alternating()
+    cfg = config(smap)
+    g = _gains(cfg)
+    est = dict(GATHER_STANDS)
+    leader, push = (5.18, 1.0), (4.29, 0.99)
+    hang = _hanging(GATHER_ROWS, est, leader, push, cfg, g)
+    assert hang == frozenset(GATHER_ROWS[1]) | {"G1"}
+    c = LeaderController()
+    pick = c._pick_gather(GATHER_ROWS, est, hang, push, *leader, 0.0, smap, g,
+                          PARAMS.comm_range)
+    assert pick is not None
+    gid, k, style, lane, tgt = pick
+    assert (gid, k, style) == ("G10", 0, +1)
+    assert abs(tgt[0] - 3.92) < 0.01 and abs(tgt[1] - 0.74) < 0.01
+    p0 = est[gid]
+    pts = [p0, *((p0[0] + a, p0[1] + b) for a, b in lane)]
+    assert abs(pts[1][1] - 1.0) < 0.05 and pts[2][0] < push[0] - 0.5  # up the corridor
+    assert _lane_clear(smap, [*pts, tgt], g.r + g.lane_clear, 0.05)
+    rows = ((*GATHER_ROWS[0], "G10"), GATHER_ROWS[1][:-1])
+    est["G10"] = tgt
+    assert not _hanging(rows, est, leader, push, cfg, g)
+    assert {"G2", "G3"} <= _hanging(rows, est, leader, push, cfg, g, without="G10")

@@ -25,12 +25,7 @@ NAMES = [
     "alternating-medium",
     "alternating-mirror",
     "alternating-goal",
-    pytest.param("alternating", marks=pytest.mark.xfail(
-        reason="boxes 0.9 m apart on alternating sides, each 0.15 m from its wall: the "
-        "way round the leader's front to the right slot closes at the second box before the "
-        "right row holds enough guiders to reach back to the pusher; with both sides then "
-        "counted as the obstacles', the leader stops while its last radio link holds and "
-        "the team waits there", strict=True)),
+    "alternating",
 ]
 
 
