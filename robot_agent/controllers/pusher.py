@@ -157,9 +157,10 @@ class PusherController:
         wall_n, wall = state.wall_n, state.wall
         wall_run = state.wall_run - abs(percept.v) * config.dt
         for o in mine:
-            if o.get("cmd") == "wall" and o["n"] > wall_n:
-                wall_n, wall = o["n"], int(o.get("sides", 0))
-                wall_run = float(o.get("run", 0.0))
+            sides, run = o.get("sides"), o.get("run")
+            if o.get("cmd") == "wall" and o["n"] > wall_n and isinstance(sides, int) \
+                    and isinstance(run, (int, float)):  # a malformed order is ignored
+                wall_n, wall, wall_run = o["n"], sides, float(run)
         if wall_run > 0.0:
             # an obstacle the rays cannot reach (just beyond s_max) but the
             # leader's map puts beside this side: it walls the side too

@@ -119,6 +119,10 @@ def test_a_wall_order_walls_a_side_for_its_run_of_the_pusher_s_own_travel() -> N
     s, _, _ = c.step(s, moving, CFG)
     s, cmd, _ = c.step(s, moving, CFG)
     assert s.mode == STOP_S and cmd.v == 0.0
+    # a malformed wall order is ignored, not obeyed and not a crash
+    bad = Message("G3", {**radio.wall_order(9, FLANK_LEFT, 1.0), "run": "far"})
+    s, _, _ = c.step(s, replace(packet(ring(am90=0.05), [FAR_LEADER]), inbox=(bad,)), CFG)
+    assert s.mode == STOP_S and s.wall_n == 7
     # an order addressed to a guider is relayed, not obeyed
     other = Message("G3", {**radio.wall_order(8, FLANK_LEFT, 1.0), "to": "G4"})
     s, _, out = c.step(s, replace(packet(ring(am90=0.05), [FAR_LEADER]), inbox=(other,)), CFG)
