@@ -130,7 +130,9 @@ Keeping the radio (not in the paper; orders and gossip hop along the rows).
 The leader keeps a radio graph of its model (:class:`_Radio`: itself, the
 pusher, the guiders where it has them standing, linked within radio range).
 It never orders away a guider that alone relays for others
-(a *bridge*: a row stretched back past an obstacle hangs on one guider), and
+(a *bridge*: a row stretched back past an obstacle hangs on one guider), nor
+one without which others would be joined to it only through the pusher or
+through links longer than :data:`_LINK` of the range (:func:`_hanging`), and
 it does not go on while the pusher's gossip no longer reaches it (no chain of
 links joins them), except between two obstacles it senses, where nobody can
 walk beside it.
@@ -183,9 +185,6 @@ class Traveller:
     ahead: bool = False
     """A fill ahead (with ``rear``: it lines up by itself at ``target``, a
     slot the leader has yet to reach) and joins its row ahead of the head."""
-    relay: bool = False
-    """A gather (with ``rear``): it stands where it links guiders that hang
-    on the pusher alone, and is kept there (``LeaderState.relays``)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -216,8 +215,6 @@ class LeaderState:
     """The pusher's gossip has reached the leader at least once."""
     wall: tuple[int, int, float] | None = None
     """The wall order the pusher has yet to acknowledge: (n, sides, run)."""
-    relays: tuple[str, ...] = ()
-    """Guiders a gather placed as radio links (see ``Traveller.relay``)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -372,7 +369,9 @@ class _Radio:
 
     @staticmethod
     def build(rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
-              leader: Point, push: Point | None, reach: float) -> _Radio:
+              leader: Point, push: Point | None, reach: float,
+              lead_reach: float | None = None) -> _Radio:
+        """``lead_reach``: the leader's own links' reach, if not ``reach``."""
         ids, pos = ["L"], [leader]
         if push is not None:
             ids.append("P")
@@ -381,8 +380,10 @@ class _Radio:
             ids.append(i)
             pos.append(est[i])
         n = len(ids)
+        lr = reach if lead_reach is None else lead_reach
         adj = tuple(tuple(b for b in range(n) if b != a and math.hypot(
-            pos[a][0] - pos[b][0], pos[a][1] - pos[b][1]) < reach) for a in range(n))
+            pos[a][0] - pos[b][0], pos[a][1] - pos[b][1]) < (lr if 0 in (a, b) else reach))
+            for a in range(n))
         return _Radio(tuple(ids), adj)
 
     def _spread(self, a: int, seen: set[int]) -> None:
@@ -434,7 +435,8 @@ def _hanging(rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point
                 tuple(i for i in rows[1] if i != without))
     reach = config.robot.comm_range
     full = _Radio.build(rows, est, leader, push, reach).reach()
-    strict = _Radio.build(rows, est, leader, None, _LINK * reach).reach()
+    # (the leader's own links at the full reach: it knows where it stands)
+    strict = _Radio.build(rows, est, leader, None, _LINK * reach, reach).reach()
     return full - strict - {"L", "P"}
 
 
@@ -582,7 +584,6 @@ class LeaderController:
                 travellers.append(Traveller(rv[0], k + 1, 1 if k == 0 else -1, phase, rv[3],
                                             s.phis[k], tick))
         # --- travellers that have lined up become heads
-        relays = [i for i in s.relays if i not in dead_t]
         still: list[Traveller] = []
         for t in travellers:
             e = radio.entry(table, t.id)
@@ -604,8 +605,6 @@ class LeaderController:
                     mine = tuple(i for i in rows[k] if i != t.id)
                     if t.rear:
                         est[t.id] = t.target
-                        if t.relay:
-                            relays.append(t.id)
                     elif mine and mine[-1] in est:
                         est[t.id] = _behind(est, mine[-1], s.gamma, off)
                     mine = mine + (t.id,)
@@ -639,9 +638,11 @@ class LeaderController:
         def keep() -> frozenset[str]:
             if not bridges:
                 b = _Radio.build(rows, est, (x, y), push_last, config.robot.comm_range).bridges()
-                # a gather's relay while those it links would hang without it
-                b |= {i for i in relays if _hanging(rows, est, (x, y), push_last, config, g,
-                                                    without=i)}
+                # and a guider without which others would hang on the pusher
+                # or on a weak link (a gather's guider among them: it stays)
+                now = _hanging(rows, est, (x, y), push_last, config, g)
+                b |= {i for r in rows for i in r
+                      if _hanging(rows, est, (x, y), push_last, config, g, without=i) - now - {i}}
                 bridges.append(frozenset(b))
             return bridges[0]
 
@@ -776,7 +777,7 @@ class LeaderController:
         if mode == STOP_S and not travellers and all_stop and gather is not None:
             gid, k, style, lane, tgt = gather
             travellers.append(Traveller(gid, k + 1, style, "fic", next_n, gamma, tick, lane,
-                                        True, tgt, relay=True))
+                                        True, tgt))
             next_n += 1
         if mode == STOP_S and not travellers and all_stop and ahead_pick is not None:
             gid, k, style, lane, tgt, phi = ahead_pick
@@ -855,7 +856,6 @@ class LeaderController:
             travellers=tuple(travellers), gossip=table, dead=dead_t, next_n=next_n,
             phis=(phis[0], phis[1]), ticks=s.ticks + 1 if mode == s.mode else 0,
             push_last=push_last, pusher_heard=s.pusher_heard or rep is not None, wall=wall,
-            relays=tuple(i for i in relays if i in rows[0] or i in rows[1]),
         )
         out.append(self._beacon(new))
         out.extend(orders)
@@ -1267,10 +1267,11 @@ class LeaderController:
             cu = math.atan2(push[1] - entry[1], push[0] - entry[0])
             cx, cy = math.cos(cu), math.sin(cu)
             style = 1 if k == 0 else -1
-            for shift in (0.0, 0.5 * off, -0.5 * off, off):
-                tgt = pt(along(est[anchor]) + shift, lateral(push) + sk * off)
-                if along(tgt) > along(push) - width:
-                    continue  # behind the pusher only
+            # abreast of the anchor, or a little off; at most beside the pusher
+            # (the lane steps out of the corridor behind it)
+            spots = [along(est[anchor]) + d for d in (0.0, 0.5 * off, -0.5 * off, off)]
+            for a in [*(a for a in spots if a <= along(push) - width), along(push)]:
+                tgt = pt(a, lateral(push) + sk * off)
                 if math.hypot(tgt[0] - est[anchor][0], tgt[1] - est[anchor][1]) >= link \
                         or not any(math.hypot(tgt[0] - q[0], tgt[1] - q[1]) < link
                                    for q in joined):
