@@ -395,11 +395,13 @@ class _Radio:
                     seen.add(b)
                     todo.append(b)
 
-    def reach(self) -> frozenset[str]:
-        """The ids the leader's node is joined to."""
+    def reach(self, skip: str | None = None) -> frozenset[str]:
+        """The ids the leader's node is joined to (without ``skip``'s node)."""
         seen: set[int] = set()
+        if skip is not None and skip in self.ids:
+            seen.add(self.ids.index(skip))
         self._spread(0, seen)
-        return frozenset(self.ids[a] for a in seen)
+        return frozenset(self.ids[a] for a in seen) - {skip}
 
     def pieces(self, skip: int = -1) -> int:
         seen = {skip}
@@ -430,14 +432,27 @@ def _hanging(rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point
     stranded behind an obstacle the pusher is passing. When the pusher moves
     on, or the model is a few cm off, they are unheard and taken for dead.
     ``without``: as if that guider had left."""
-    if without is not None:
-        rows = (tuple(i for i in rows[0] if i != without),
-                tuple(i for i in rows[1] if i != without))
+    full, strict = _graphs(rows, est, leader, push, config)
+    return full.reach(without) - strict.reach(without) - {"L", "P"}
+
+
+def _graphs(rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
+            leader: Point, push: Point | None, config: AgentConfig) -> tuple[_Radio, _Radio]:
+    """The model's radio graph at the full reach, and the one of links it
+    counts on (:data:`_LINK`, no pusher; the leader's own links at the full
+    reach: it knows where it stands)."""
     reach = config.robot.comm_range
-    full = _Radio.build(rows, est, leader, push, reach).reach()
-    # (the leader's own links at the full reach: it knows where it stands)
-    strict = _Radio.build(rows, est, leader, None, _LINK * reach, reach).reach()
-    return full - strict - {"L", "P"}
+    return (_Radio.build(rows, est, leader, push, reach),
+            _Radio.build(rows, est, leader, None, _LINK * reach, reach))
+
+
+def _hang_keep(rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
+               leader: Point, push: Point | None, config: AgentConfig) -> frozenset[str]:
+    """The standing guiders without which others would hang (:func:`_hanging`)."""
+    full, strict = _graphs(rows, est, leader, push, config)
+    now = full.reach() - strict.reach()
+    return frozenset(i for r in rows for i in r
+                     if full.reach(i) - strict.reach(i) - now - {"L", "P", i})
 
 
 def _corridor_entry(own: Sequence[str], est: dict[str, Point], gid: str, gamma: float,
@@ -640,10 +655,7 @@ class LeaderController:
                 b = _Radio.build(rows, est, (x, y), push_last, config.robot.comm_range).bridges()
                 # and a guider without which others would hang on the pusher
                 # or on a weak link (a gather's guider among them: it stays)
-                now = _hanging(rows, est, (x, y), push_last, config, g)
-                b |= {i for r in rows for i in r
-                      if _hanging(rows, est, (x, y), push_last, config, g, without=i) - now - {i}}
-                bridges.append(frozenset(b))
+                bridges.append(b | _hang_keep(rows, est, (x, y), push_last, config))
             return bridges[0]
 
         sensed_obst = obst
