@@ -425,7 +425,7 @@ class _Radio:
 
 
 def _hanging(rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
-             leader: Point, push: Point | None, config: AgentConfig, g: Gains,
+             leader: Point, push: Point | None, config: AgentConfig,
              without: str | None = None) -> frozenset[str]:
     """Standing guiders the model's radio joins to the leader only through
     the pusher or links longer than :data:`_LINK` of the reach: a row
@@ -446,10 +446,10 @@ def _graphs(rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point]
             _Radio.build(rows, est, leader, None, _LINK * reach, reach))
 
 
-def _hang_keep(rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
-               leader: Point, push: Point | None, config: AgentConfig) -> frozenset[str]:
-    """The standing guiders without which others would hang (:func:`_hanging`)."""
-    full, strict = _graphs(rows, est, leader, push, config)
+def _hang_keep(full: _Radio, strict: _Radio,
+               rows: tuple[tuple[str, ...], tuple[str, ...]]) -> frozenset[str]:
+    """The standing guiders without which others would hang (:func:`_hanging`),
+    from the two graphs of :func:`_graphs`."""
     now = full.reach() - strict.reach()
     return frozenset(i for r in rows for i in r
                      if full.reach(i) - strict.reach(i) - now - {"L", "P", i})
@@ -610,11 +610,10 @@ class LeaderController:
                 if t.ahead:
                     # in the row by where it stands: ahead of the heads it passed
                     est[t.id] = t.target
-                    along_t = t.target[0] * math.cos(s.gamma) + t.target[1] * math.sin(s.gamma)
+                    along_g = _frame(0.0, 0.0, s.gamma)[0]
                     rest = [i for i in rows[k] if i != t.id]
-                    at = next((n for n, i in enumerate(rest) if i in est and
-                               est[i][0] * math.cos(s.gamma) + est[i][1] * math.sin(s.gamma)
-                               < along_t), len(rest))
+                    at = next((n for n, i in enumerate(rest)
+                               if i in est and along_g(est[i]) < along_g(t.target)), len(rest))
                     mine = (*rest[:at], t.id, *rest[at:])
                 elif t.phase != "line":
                     mine = tuple(i for i in rows[k] if i != t.id)
@@ -645,6 +644,15 @@ class LeaderController:
                 push = (x + nb.distance * math.cos(th + nb.bearing),
                         y + nb.distance * math.sin(th + nb.bearing))
         push_last = push if push is not None else s.push_last
+        # The model's radio graphs (:func:`_graphs`), built once a tick and
+        # only on a tick that needs them.
+        graphs: list[tuple[_Radio, _Radio]] = []
+
+        def model_radio() -> tuple[_Radio, _Radio]:
+            if not graphs:
+                graphs.append(_graphs(rows, est, (x, y), push_last, config))
+            return graphs[0]
+
         # Radio bridges (never ordered away), worked out only on a tick that
         # picks a guider; at the radio's full range: at less, the model sees
         # false bridges (paper-one-obstacle took 28 s longer with 0.85 of it).
@@ -652,10 +660,10 @@ class LeaderController:
 
         def keep() -> frozenset[str]:
             if not bridges:
-                b = _Radio.build(rows, est, (x, y), push_last, config.robot.comm_range).bridges()
+                full, strict = model_radio()
                 # and a guider without which others would hang on the pusher
                 # or on a weak link (a gather's guider among them: it stays)
-                bridges.append(b | _hang_keep(rows, est, (x, y), push_last, config))
+                bridges.append(full.bridges() | _hang_keep(full, strict, rows))
             return bridges[0]
 
         sensed_obst = obst
@@ -742,7 +750,8 @@ class LeaderController:
         if mode == STOP_S and not done and guard[0] and guard[1] and not alone \
                 and not rear_busy and rear_pick is None and ahead_pick is None \
                 and push_last is not None and config.static_map is not None:
-            hang = _hanging(rows, est, (x, y), push_last, config, g)
+            full, strict = model_radio()
+            hang = full.reach() - strict.reach() - {"L", "P"}
             if hang:
                 gather = self._pick_gather(rows, est, hang, push_last, x, y, gamma,
                                            config.static_map, g, config.robot.comm_range)
@@ -1147,7 +1156,7 @@ class LeaderController:
                         key=lambda i: -along(est[i]))
         for gid in behind:
             p0 = est[gid]
-            for ahead in (0.0, 0.5 * off, off, -0.5 * off):
+            for ahead in aheads:
                 tgt = pt(ap + ahead, lateral(push) + sk * off)
                 pts = [p0, pt(along(p0), lateral(tgt)), pt(along(tgt) - width, lateral(tgt))]
                 if smap is None or (_lane_clear(smap, [*pts, tgt], need, 0.5 * g.r)
@@ -1198,7 +1207,7 @@ class LeaderController:
             style = 1 if other == 0 else -1  # along the other row's outside
             p0 = est[gid]
             # (the fills ahead already standing there: it crosses ahead of them)
-            along0 = _frame(x, y, gamma)[0]
+            along0, _, pt0 = _frame(x, y, gamma)
             filled = [along0(est[i]) for i in mine if along0(est[i]) >= 0.5 * g.advance]
             now = self._round_front(rows, est, gid, other, x, y, gamma, smap, g,
                                     max(filled, default=0.0) + width)
@@ -1227,7 +1236,6 @@ class LeaderController:
                 want.append((sq, qg))
             if gid in keep():
                 continue
-            _, _, pt0 = _frame(x, y, gamma)
             # the nearest slot not yet filled: each stands within radio reach
             # of the one before
             todo = [(sq, qg) for sq, qg in want if not any(

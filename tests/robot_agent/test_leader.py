@@ -660,7 +660,7 @@ def test_guiders_that_hang_on_the_pusher_alone_are_gathered_before_it_moves_on()
     g = _gains(cfg)
     est = dict(GATHER_STANDS)
     leader, push = (5.18, 1.0), (4.29, 0.99)
-    hang = _hanging(GATHER_ROWS, est, leader, push, cfg, g)
+    hang = _hanging(GATHER_ROWS, est, leader, push, cfg)
     assert hang == frozenset(GATHER_ROWS[1]) | {"G1"}
     c = LeaderController()
     pick = c._pick_gather(GATHER_ROWS, est, hang, push, *leader, 0.0, smap, g,
@@ -675,8 +675,8 @@ def test_guiders_that_hang_on_the_pusher_alone_are_gathered_before_it_moves_on()
     assert _lane_clear(smap, [*pts, tgt], g.r + g.lane_clear, 0.05)
     rows = ((*GATHER_ROWS[0], "G10"), GATHER_ROWS[1][:-1])
     est["G10"] = tgt
-    assert not _hanging(rows, est, leader, push, cfg, g)
-    assert {"G2", "G3"} <= _hanging(rows, est, leader, push, cfg, g, without="G10")
+    assert not _hanging(rows, est, leader, push, cfg)
+    assert {"G2", "G3"} <= _hanging(rows, est, leader, push, cfg, without="G10")
 
 
 def test_the_leader_s_own_links_count_at_the_radio_s_full_reach() -> None:
@@ -685,14 +685,12 @@ def test_the_leader_s_own_links_count_at_the_radio_s_full_reach() -> None:
     # the 0.54 m the model counts on between two guiders it only estimates.
     # The leader knows where it stands; nobody hangs for that link.
     from robot_agent.controllers.leader import _hanging
-    from robot_agent.params import gains as _gains
 
     cfg = config(_alternating())
-    g = _gains(cfg)
     rows = (("G11", "G12"), ("G2", "G3"))
     est = {"G11": (5.0, 0.8), "G12": (4.75, 0.8), "G2": (4.75, 1.25), "G3": (4.5, 1.25)}
     assert math.hypot(5.55 - 5.0, 0.95 - 0.8) > 0.54
-    assert not _hanging(rows, est, (5.55, 0.95), None, cfg, g)
+    assert not _hanging(rows, est, (5.55, 0.95), None, cfg)
     # a row joined by one 0.57 m link between two guiders does hang
     est["G2"], est["G3"] = (4.75, 1.37), (4.5, 1.37)
-    assert _hanging(rows, est, (5.55, 0.95), None, cfg, g) == frozenset({"G2", "G3"})
+    assert _hanging(rows, est, (5.55, 0.95), None, cfg) == frozenset({"G2", "G3"})
