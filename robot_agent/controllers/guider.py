@@ -294,6 +294,19 @@ def _free(ring: Sequence[float], sec: _Sectors, a: float, r: float, margin: floa
     return True
 
 
+def _taken(ex: float, ey: float, heading: float, nbrs: Sequence[Neighbour],
+           room: float) -> bool:
+    """A robot the range-and-bearing board reads stands within ``room`` of the
+    point (ex, ey) (map-frame offset from this guider): a waypoint nobody can
+    reach. A guider killed in a lane lies there for good; the next one sent
+    along the lane would circle round it for ever, going back for the
+    waypoint it passed on the body's far side."""
+    c, s = math.cos(heading), math.sin(heading)
+    px, py = c * ex + s * ey, -s * ex + c * ey  # robot frame
+    return any(math.hypot(n.distance * math.cos(n.bearing) - px,
+                          n.distance * math.sin(n.bearing) - py) < room for n in nbrs)
+
+
 def follow_lane(ranges: Sequence[float], angles: Sequence[float], sigma: int, g: Gains,
                 lane: Sequence[tuple[float, float]], wp: int, dx: float, dy: float,
                 heading: float, nbrs: Sequence[Neighbour] = (), omega: float = 0.0
@@ -316,7 +329,8 @@ def follow_lane(ranges: Sequence[float], angles: Sequence[float], sigma: int, g:
         L2 = ex * ex + ey * ey
         t = ((dx - ax) * ex + (dy - ay) * ey) / L2 if L2 > 1e-12 else 1.0
         near = math.hypot(ax - dx, ay - dy)
-        if near < g.lane_tol or (t > 0.0 and near < 2.5 * g.lane_tol):
+        if near < g.lane_tol or (t > 0.0 and near < 2.5 * g.lane_tol) \
+                or _taken(ax - dx, ay - dy, heading, nbrs, 2 * g.r):
             wp += 1
         else:
             break

@@ -207,6 +207,32 @@ def test_lane_follower_goes_round_a_body_in_its_way() -> None:
     assert cmd.omega > 0  # boundary on the right: it turns left, outwards, round the body
 
 
+def test_lane_follower_passes_a_waypoint_a_body_lies_on() -> None:
+    """G12 killed in the left row's outside lane (paper-two-obstacles, 40 s):
+    the next follower went round it, then turned back for the waypoint on
+    the body's far side, behind it, and circled there for ever."""
+    from robot_agent.controllers.guider import follow_lane
+
+    g = gains(config())
+    free = (PARAMS.sensing_range,) * len(PARAMS.sensor_angles)
+    lane = ((0.0, 0.27), (0.52, 0.27), (0.78, 0.27), (1.05, 0.27), (1.57, 0.27))
+    # 0.85 m on and 0.13 m outside the lane, heading back (-166 deg); the
+    # dead guider 0.26 m away, 9 deg off its nose, lies on waypoints 1 and 2
+    heading = -2.896
+    body = Neighbour("G12", 0.26, math.radians(9.0))
+    _, wp = follow_lane(free, PARAMS.sensor_angles, -1, g, lane, 1, 0.845, 0.399, heading,
+                        (body,))
+    assert wp == 3
+    # the same place with nobody there: it goes back for waypoint 1
+    _, wp = follow_lane(free, PARAMS.sensor_angles, -1, g, lane, 1, 0.845, 0.399, heading)
+    assert wp == 1
+    # the last waypoint (the slot) is never skipped, whoever stands on it
+    on_end = Neighbour("G3", 0.05, 0.0)
+    _, wp = follow_lane(free, PARAMS.sensor_angles, -1, g, lane, 4, 1.52, 0.27, 0.0,
+                        (on_end,))
+    assert wp == 4
+
+
 def test_virtual_ring_sees_range_and_bearing_robots_beyond_the_rays() -> None:
     from robot_agent.controllers.guider import _sectors, _synthetic
 
