@@ -925,18 +925,27 @@ class LeaderController:
                     g: Gains) -> float:
         """How far along gamma from ``push`` an obstacle on the map walls the
         pusher's side k (0: right): the gap between the pusher's side and it
-        is narrower than any object and than a guider; 0 if it is not walled
-        there."""
+        is narrower than any object and than a guider, from where the pusher
+        stands or from up to one slot ahead of it (the objects it pushes are
+        beside the obstacle already; a slope whose apex comes 0.1 m on left
+        a gap there too narrow for a guider's lane and too wide for the
+        wall); 0 if it is not walled there."""
         sk = _row_sign(k + 1)
         gap = min([2 * g.r, *(2 * o for o in config.object_radii)])
         step = 0.5 * g.r
         ux, uy = math.cos(gamma), math.sin(gamma)
         nx, ny = sk * -uy, sk * ux
-        d = 0.0
-        while d < _WALL_LOOK:
+
+        def walled(d: float) -> bool:
             px, py = push[0] + d * ux + g.r * nx, push[1] + d * uy + g.r * ny
-            if planner.clearance(smap, px, py) >= gap:
-                break
+            return planner.clearance(smap, px, py) < gap
+
+        d = 0.0
+        while not walled(d):
+            d += step
+            if d > 2 * g.r + g.eps + 1e-9:
+                return 0.0
+        while d < _WALL_LOOK and walled(d):
             d += step
         return d
 

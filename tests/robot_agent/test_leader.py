@@ -636,6 +636,29 @@ def test_a_wall_order_tells_the_pusher_of_a_box_just_beyond_its_rays() -> None:
     assert not [o for o in orders(out) if o["cmd"] == "wall"]
 
 
+def test_a_slope_whose_apex_comes_just_ahead_walls_the_pusher_too() -> None:
+    # A triangle in the right row's lane, apex (3.5, 0.75). The pusher stands
+    # at (3.25, 0.955), before the apex, its right free by its rays (the slope
+    # 0.22 m off their 0.15 m): no rear fill's lane fits between (it needs
+    # r + lane_clear each side), and the wall starts 0.05 m on. Waiting for a
+    # flank waited for ever (the whole team stopped at 140 s). The wall runs
+    # from the pusher until the far slope falls away again.
+    tri = StaticMap(size=(7.0, 2.0), obstacles=(((3.0, 0.2), (4.0, 0.2), (3.5, 0.75)),),
+                    goal=(6.3, 1.0), goal_radius=0.4)
+    cfg = config(tri)
+    from robot_agent.params import gains as _gains
+
+    g = _gains(cfg)
+    gamma = 0.119
+    run = LeaderController._walled_run(tri, (3.249, 0.955), gamma, 0, cfg, g)
+    assert 0.3 < run < 0.5
+    # a pusher that stands further back, the apex more than a slot ahead:
+    # not walled yet (a rear fill has room there)
+    assert LeaderController._walled_run(tri, (2.9, 0.955), gamma, 0, cfg, g) == 0.0
+    # the left side has nothing near
+    assert LeaderController._walled_run(tri, (3.249, 0.955), gamma, 1, cfg, g) == 0.0
+
+
 #: ``alternating`` at 222 s: the pusher beside the second box's start, the left
 #: row stranded behind it and the right row ahead, the first box far behind.
 GATHER_ROWS = (("G11", "G12", "G13", "G14", "G1"),
