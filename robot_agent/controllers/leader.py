@@ -357,6 +357,11 @@ _WALL_LOOK = 4.0
 #: How many slots ahead a fill ahead looks (:meth:`LeaderController._pick_ahead`).
 _AHEAD_MAX = 5
 
+#: The path's sharpest turn at its start and between its lead-in legs (see
+#: :meth:`LeaderController._plan`), and the most lead-in legs.
+_TURN_MAX = math.radians(25.0)
+_LEAD_MAX = 6
+
 
 @dataclass(frozen=True, slots=True)
 class _Radio:
@@ -548,8 +553,29 @@ class LeaderController:
         # an obstacle in a row's lane but beyond the pusher's side rays from the
         # path: run next to it, so that it walls the corridor where it is sensed
         band = (g.r + 0.9 * g.s_max, 3 * g.r + g.eps)
-        path = planner.plan(smap, (x, y), big + g.plan_clear, g.plan_wall, big + g.plan_clear,
-                            final_offset, band, 2 * (2 * g.r + g.eps))
+        clear = big + g.plan_clear
+        # A goal that needs a sharp turn from the formation's heading: the
+        # object chain, pushed straight on, jams against the row on the
+        # outside of a bend of 50 deg (34 deg went through). The path first
+        # turns by at most _TURN_MAX a chain's length at a time.
+        chain = 2 * g.r + g.eps + sum(2 * o for o in config.object_radii)
+        lead: list[Point] = []
+        at, h = (x, y), th
+        while True:
+            path = planner.plan(smap, at, clear, g.plan_wall, clear, final_offset, band,
+                                2 * (2 * g.r + g.eps))
+            if len(path) < 2 or len(lead) == _LEAD_MAX:
+                break
+            turn = wrap(math.atan2(path[1][1] - path[0][1], path[1][0] - path[0][0]) - h)
+            if abs(turn) <= _TURN_MAX:
+                break
+            h = wrap(h + math.copysign(_TURN_MAX, turn))
+            q = (at[0] + chain * math.cos(h), at[1] + chain * math.sin(h))
+            if planner.segment_clearance(smap, at, q, 0.5 * g.r) < clear:
+                break
+            lead.append(at)
+            at = q
+        path = (*lead, *path)
         gamma = math.atan2(path[1][1] - path[0][1], path[1][0] - path[0][0]) \
             if len(path) > 1 else th
         return replace(s, path=path, seg=0, gamma=gamma, est=tuple(sorted(est)))

@@ -70,6 +70,40 @@ def test_first_tick_plans_a_path_to_beyond_the_goal() -> None:
     assert out[0]["kind"] == "leader" and {"gamma", "phi"} <= set(out[0])
 
 
+def test_a_goal_that_needs_a_sharp_turn_gets_a_path_that_turns_a_leg_at_a_time() -> None:
+    # A 5 x 5 m arena, the formation heading along x, the goal 54 deg off to
+    # the left. Turned there at once, the object chain jammed against the
+    # right row on the outside of the bend (a 50 deg goal failed too; 34 deg
+    # went through): the path turns by at most 25 deg, a chain's length
+    # (leader, eps and both objects) at a time, then heads for the goal.
+    from robot_agent.controllers import planner
+    from robot_agent.params import gains as _gains
+
+    square = StaticMap(size=(5.0, 5.0), obstacles=(), goal=(4.0, 4.0), goal_radius=0.4)
+    cfg = config(square)
+    g = _gains(cfg)
+    c = LeaderController()
+    s, _, _ = c.step(c.initial_state(cfg), packet(neighbours=HEADS, x=1.8, y=1.0), cfg)
+    p = s.path
+    heads = [math.atan2(b[1] - a[1], b[0] - a[0]) for a, b in zip(p, p[1:], strict=False)]
+    turns = [math.degrees(abs(math.remainder(b - a, 2 * math.pi)))
+             for a, b in zip([0.0, *heads], heads, strict=False)]
+    assert p[0] == (1.8, 1.0) and len(p) == 5
+    assert max(turns) <= 25.0 + 1e-6 and math.isclose(turns[0], 25.0)
+    chain = 2 * g.r + g.eps + 2 * (0.14 + 0.12)
+    for a, b in zip(p[:2], p[1:3], strict=True):
+        assert math.isclose(math.hypot(b[0] - a[0], b[1] - a[1]), chain)
+    assert math.isclose(s.gamma, math.radians(25.0))
+    assert math.hypot(p[-2][0] - 4.0, p[-2][1] - 4.0) < 1e-9
+    # a goal straight on, or a turn within 25 deg: the planner's path as it is
+    s, _, _ = c.step(c.initial_state(config()), packet(neighbours=HEADS), config())
+    big = max(g.r, 0.14)
+    assert s.path == planner.plan(MAP, (2.3, 1.0), big + g.plan_clear, g.plan_wall,
+                                  big + g.plan_clear, s.path[-1][0] - 6.3,
+                                  (g.r + 0.9 * g.s_max, 3 * g.r + g.eps),
+                                  2 * (2 * g.r + g.eps))
+
+
 def test_E1L_both_sides_guarded_and_pusher_near_moves() -> None:
     c = LeaderController()
     s, cmd, _ = c.step(c.initial_state(config()), packet(neighbours=[*HEADS, PUSHER]), config())
