@@ -87,6 +87,11 @@ DEFAULTS: dict[str, tuple[float, str, str]] = {
                    "lane reaches it, the leader stops when no robot is within this fraction "
                    "of its radio range (it would lose the whole team)"),
     "dead_after": (2.0, "s", "Sec. V-B: a guider not heard of (gossip) for this long is excluded"),
+    "dead_after_moving": (7.5, "s", "choice: the same for a guider the leader has sent along a "
+                          "lane: round the back of the formation it is out of everyone's radio "
+                          "reach for seconds (5.5 s seen); taken for dead, it was replaced, and "
+                          "heard of again, two guiders went for one slot. At most 4 dead_after, "
+                          "when gossip tables drop an entry"),
     "order_retry": (0.5, "s", "choice: a relay repeats an unacknowledged order this often"),
     "lane_clear_r": (0.25, "r", "choice: a route or approach lane is clear when it keeps r + "
                      "this from every obstacle and wall (map check)"),
@@ -161,6 +166,7 @@ class Gains:
     front_side: float
     lineup_order: float
     dead_ticks: int
+    dead_ticks_moving: int
     retry_ticks: int
     lane_clear: float
     approach_lane: float
@@ -233,6 +239,8 @@ def gains(config: AgentConfig) -> Gains:
         front_side=math.radians(t["front_side_deg"]),
         lineup_order=2 * r + t["lineup_order_s"] * s,
         dead_ticks=max(1, int(round(t["dead_after"] / config.dt))),
+        dead_ticks_moving=max(1, min(4 * int(round(t["dead_after"] / config.dt)) - 1,
+                                     int(round(t["dead_after_moving"] / config.dt)))),
         retry_ticks=max(1, int(round(t["order_retry"] / config.dt))),
         lane_clear=t["lane_clear_r"] * r,
         approach_lane=t["approach_lane_r"] * r,

@@ -595,8 +595,10 @@ class LeaderController:
         table = radio.merge_gossip(s.gossip, percept.inbox, None, g.dead_ticks)
         # --- faulty guiders (section V-B)
         dead = list(s.dead)
+        sent = {t.id for t in s.travellers}
         for ent in table:
-            if ent[4] > g.dead_ticks and ent[0] not in dead and ent[0] != radio.PUSHER:
+            limit = g.dead_ticks_moving if ent[0] in sent else g.dead_ticks
+            if ent[4] > limit and ent[0] not in dead and ent[0] != radio.PUSHER:
                 dead.append(ent[0])
         # A guider taken for dead that is heard of again was only out of radio
         # reach (behind the formation, alone): it is re-adopted, as the tail

@@ -186,7 +186,16 @@ def test_dead_guider_is_excluded_and_the_next_tail_ordered() -> None:
     s = c.initial_state(cfg)
     alive = [(f"G{i}", 0, 1 if i <= 3 else 2, -1) for i in range(1, 6)]  # G6 silent
     out: Sequence[Any] = []
-    for k in range(60):
+    k = 0
+    s, _, out = c.step(s, packet(k, neighbours=[HEADS[0]], inbox=[gossip(*alive)]), cfg)
+    # G6, row 2's tail, is ordered to the free left slot first: a traveller,
+    # which may be out of everyone's reach round the back of the formation,
+    # is taken for dead only after dead_after_moving (7.5 s), not dead_after
+    assert [t.id for t in s.travellers] == ["G6"]
+    for k in range(1, 60):
+        s, _, out = c.step(s, packet(k, neighbours=[HEADS[0]], inbox=[gossip(*alive)]), cfg)
+    assert "G6" not in s.dead
+    for k in range(60, 170):
         s, _, out = c.step(s, packet(k, neighbours=[HEADS[0]], inbox=[gossip(*alive)]), cfg)
     assert "G6" in s.dead and "G6" not in s.rows[1]
     o = orders(out)
