@@ -26,6 +26,9 @@ NAMES = [
     "alternating-mirror",
     "alternating-goal",
     "alternating",
+    "triangle",
+    "slanted-bar",
+    "turn-sharp",
 ]
 
 

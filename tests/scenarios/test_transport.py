@@ -4,8 +4,10 @@ diameters from every robot), no robot touching an obstacle; also with one
 guider's controller killed mid-run (section V-B): one killed while it
 travels (following in contact round the formation), one killed while it
 stands in a row. The leader stops hearing the dead guider's gossip, drops it
-from its rows and travellers after ``dead_after`` (2 s) and orders the next
-tail; the body stays where it stopped and is a wall like any other.
+from its rows after ``dead_after`` (2 s), from its travellers after
+``dead_after_moving`` (7.5 s), and orders the next tail; the body stays
+where it stopped and is a wall like any other (a guider following a lane
+passes a waypoint it lies on).
 
 Each run is a full simulation (7-20 s of wall time)."""
 
@@ -26,6 +28,9 @@ CASES = [
     # G3 stands in row 1, stranded behind the box, at 60 s
     ("paper-one-obstacle", ("G3", 60.0)),
     ("paper-two-obstacles", ("G5", 60.0)),
+    # G12 is following in contact along row 2's outside at 40 s: its body
+    # lies in the lane the next guiders are sent along
+    ("paper-two-obstacles", ("G12", 40.0)),
 ]
 
 
