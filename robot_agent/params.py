@@ -18,6 +18,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+from robot_agent.controllers.radio import KEEP_AGES
 from robot_agent.interfaces import AgentConfig
 
 #: name -> (value, unit, source and reason)
@@ -90,8 +91,8 @@ DEFAULTS: dict[str, tuple[float, str, str]] = {
     "dead_after_moving": (7.5, "s", "choice: the same for a guider the leader has sent along a "
                           "lane: round the back of the formation it is out of everyone's radio "
                           "reach for seconds (5.5 s seen); taken for dead, it was replaced, and "
-                          "heard of again, two guiders went for one slot. At most 4 dead_after, "
-                          "when gossip tables drop an entry"),
+                          "heard of again, two guiders went for one slot. Capped below the age "
+                          "at which gossip tables drop an entry (radio.KEEP_AGES dead_after)"),
     "order_retry": (0.5, "s", "choice: a relay repeats an unacknowledged order this often"),
     "lane_clear_r": (0.25, "r", "choice: a route or approach lane is clear when it keeps r + "
                      "this from every obstacle and wall (map check)"),
@@ -239,7 +240,7 @@ def gains(config: AgentConfig) -> Gains:
         front_side=math.radians(t["front_side_deg"]),
         lineup_order=2 * r + t["lineup_order_s"] * s,
         dead_ticks=max(1, int(round(t["dead_after"] / config.dt))),
-        dead_ticks_moving=max(1, min(4 * int(round(t["dead_after"] / config.dt)) - 1,
+        dead_ticks_moving=max(1, min(KEEP_AGES * int(round(t["dead_after"] / config.dt)) - 1,
                                      int(round(t["dead_after_moving"] / config.dt)))),
         retry_ticks=max(1, int(round(t["order_retry"] / config.dt))),
         lane_clear=t["lane_clear_r"] * r,

@@ -73,6 +73,9 @@ FLANK_RIGHT = 1
 FLANK_LEFT = 2
 NAMES = {v: k for k, v in CODES.items()}
 
+#: :func:`merge_gossip` drops an entry older than this many ``max_age``.
+KEEP_AGES = 4
+
 #: Orders are not relayed beyond this many hops (a row of 7 at 2 robots a hop needs 4).
 MAX_HOPS = 12
 
@@ -123,7 +126,7 @@ def merge_gossip(table: Table, inbox: Iterable[Message], own: Entry | None,
                 continue
     if own is not None:
         best[own[0]] = own
-    return tuple(best[k] for k in sorted(best) if best[k][4] <= 4 * max_age)
+    return tuple(best[k] for k in sorted(best) if best[k][4] <= KEEP_AGES * max_age)
 
 
 def gossip_payload(table: Table, max_age: int) -> dict[str, Any]:
