@@ -1164,21 +1164,14 @@ class LeaderController:
                     lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
                     return gid, style_behind, lane, tgt
             # up the empty corridor behind the pusher (an obstacle, or guiders
-            # stranded behind one, close the way round the back), stepping out
-            # of it a follower's width behind the pusher: for a point ahead
-            # of the pusher's side the corridor's line ran into its body
+            # stranded behind one, close the way round the back)
             q = (tgt[0] - width * cx, tgt[1] - width * cy)
-            t_q = (q[0] - entry[0]) * cx + (q[1] - entry[1]) * cy
-            t_c = min(t_q, (push[0] - entry[0]) * cx + (push[1] - entry[1]) * cy - width)
+            t_c = (q[0] - entry[0]) * cx + (q[1] - entry[1]) * cy
             if t_c > 0:
                 c = (entry[0] + t_c * cx, entry[1] + t_c * cy)
-                pts = [p0, entry, c]
-                if t_q - t_c > 1e-6:  # then along the target's line, beside the pusher
-                    pts.append((q[0] - (t_q - t_c) * cx, q[1] - (t_q - t_c) * cy))
-                pts.append(q)
+                pts = [p0, entry, c, q]
                 if smap is None or (_lane_clear(smap, [*pts, tgt], need, 0.5 * g.r)
-                                    and _robots_clear({**est, "P": push}, gid, [*pts, tgt],
-                                                      body)):
+                                    and _robots_clear(est, gid, [*pts, tgt], body)):
                     lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
                     return gid, style_behind, lane, tgt
             # from ahead: the other row's own lane round the leader's front

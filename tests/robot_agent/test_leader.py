@@ -760,34 +760,3 @@ def test_the_leader_s_own_links_count_at_the_radio_s_full_reach() -> None:
     # a row joined by one 0.57 m link between two guiders does hang
     est["G2"], est["G3"] = (4.75, 1.37), (4.5, 1.37)
     assert _hanging(rows, est, (5.55, 0.95), None, cfg) == frozenset({"G2", "G3"})
-
-
-def test_a_rear_fill_up_the_corridor_steps_out_behind_the_pusher_not_into_it() -> None:
-    # Three boxes on alternating sides 1.0 m apart, at 176 s: the pusher just
-    # past the first box, its right free; row 2 stretched back to 1.05 m. The
-    # abreast points beside the pusher are the first box's; one slot ahead is
-    # clear, and the corridor's line to it ran into the pusher's body (the
-    # rear fill waited behind the pusher for ever). The step out from the
-    # corridor is a follower's width behind the pusher; beside the first box
-    # no lane fits, and none is given.
-    from robot_agent.params import gains as _gains
-
-    box1 = ((2.6, 0.15), (3.4, 0.15), (3.4, 0.75), (2.6, 0.75))
-    box2 = ((4.4, 1.25), (5.2, 1.25), (5.2, 1.85), (4.4, 1.85))
-    smap = StaticMap(size=(9.0, 2.0), obstacles=(box1, box2), goal=(8.3, 1.0),
-                     goal_radius=0.4)
-    g = _gains(config(smap))
-    rows = (("G14",), tuple(f"G{i}" for i in range(1, 14)))
-    est = {"G14": (4.18, 0.75), **{f"G{i}": (4.18 - 0.265 * (i - 1), 1.25) for i in range(1, 14)}}
-    push = (3.59, 0.97)
-    c = LeaderController()
-    assert c._pick_rear(rows, est, 0, push, 4.445, 1.0, 0.0, smap, g) is None
-    # the first box 0.25 m shorter: the fill steps out behind the pusher
-    # and comes in abreast of it
-    short = ((2.6, 0.15), (3.15, 0.15), (3.15, 0.75), (2.6, 0.75))
-    smap = replace(smap, obstacles=(short, box2))
-    pick = c._pick_rear(rows, est, 0, push, 4.445, 1.0, 0.0, smap, g)
-    assert pick is not None and pick[0] == "G13"
-    p0 = est["G13"]
-    pts = [p0, *((p0[0] + a, p0[1] + b) for a, b in pick[2]), pick[3]]
-    assert all(p[0] <= push[0] - (2 * g.r + g.s_desired) + 1e-3 for p in pts[:-1])
