@@ -957,7 +957,7 @@ class LeaderController:
         stands or from up to one slot ahead of it (the objects it pushes are
         beside the obstacle already: before a triangle's apex the pusher's
         side had 0.22 m, too narrow for a guider's lane and beyond its rays,
-        and the wall began 0.05 m on); 0 if it is not walled there."""
+        and the wall began 0.1 m on); 0 if it is not walled there."""
         sk = _row_sign(k + 1)
         gap = min([2 * g.r, *(2 * o for o in config.object_radii)])
         step = 0.5 * g.r

@@ -683,7 +683,7 @@ def test_a_slope_whose_apex_comes_just_ahead_walls_the_pusher_too() -> None:
     # A triangle in the right row's lane, apex (3.5, 0.75). The pusher stands
     # at (3.25, 0.955), before the apex, its right free by its rays (the slope
     # 0.22 m off their 0.15 m): no rear fill's lane fits between (it needs
-    # r + lane_clear each side), and the wall starts 0.05 m on. Waiting for a
+    # r + lane_clear each side), and the wall starts 0.1 m on. Waiting for a
     # flank waited for ever (the whole team stopped at 140 s). The wall runs
     # from the pusher until the far slope falls away again.
     tri = StaticMap(size=(7.0, 2.0), obstacles=(((3.0, 0.2), (4.0, 0.2), (3.5, 0.75)),),
