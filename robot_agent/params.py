@@ -202,6 +202,7 @@ def gains(config: AgentConfig) -> Gains:
     import math
 
     advance = 2 * r + p.margin + t["advance_extra_r"] * r
+    dead_ticks = max(1, int(round(t["dead_after"] / config.dt)))
     return Gains(
         r=r, s_max=s, eps=p.margin, v_max=v, w_max=w, a_max=p.max_accel,
         al_max=p.max_turn_accel,
@@ -239,8 +240,8 @@ def gains(config: AgentConfig) -> Gains:
         side_sector=math.radians(t["side_sector_deg"]),
         front_side=math.radians(t["front_side_deg"]),
         lineup_order=2 * r + t["lineup_order_s"] * s,
-        dead_ticks=max(1, int(round(t["dead_after"] / config.dt))),
-        dead_ticks_moving=max(1, min(KEEP_AGES * int(round(t["dead_after"] / config.dt)) - 1,
+        dead_ticks=dead_ticks,
+        dead_ticks_moving=max(1, min(KEEP_AGES * dead_ticks - 1,
                                      int(round(t["dead_after_moving"] / config.dt)))),
         retry_ticks=max(1, int(round(t["order_retry"] / config.dt))),
         lane_clear=t["lane_clear_r"] * r,
