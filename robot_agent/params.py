@@ -101,7 +101,7 @@ DEFAULTS: dict[str, tuple[float, str, str]] = {
                      "obstacles (the corridor's half width when an obstacle is its wall)"),
     "plan_wall_r": (3.5, "r", "planner: keep this from the arena walls when possible (room "
                     "for a row and its followers), relaxed if no path exists"),
-    "plan_grid_r": (0.5, "r", "planner: grid cell of the clearance check"),
+    "plan_grid_r": (0.5, "r", "planner: grid cell of a routed lane (planner.grid_route)"),
     # --- pusher (Alg. 3) ---------------------------------------------------------------
     "push_speed": (0.4, "max_speed", "choice: pushing speed; slower than the leader so the "
                    "objects stay packed, fast enough to keep up with the cycles"),
@@ -181,6 +181,11 @@ class Gains:
     push_align_gain: float
     push_flank: float
     push_pack_slack: float
+    chain: float
+    """Leader-to-pusher centre distance with the objects packed between them
+    (eq. (1)), from the scenario's object radii."""
+    object_max: float
+    """The largest object's radius (0 without objects)."""
 
 
 def raw(config: AgentConfig) -> dict[str, float]:
@@ -256,4 +261,6 @@ def gains(config: AgentConfig) -> Gains:
         push_align_gain=t["push_align_gain"],
         push_flank=t["push_flank_r"] * r,
         push_pack_slack=t["push_pack_slack_r"] * r,
+        chain=2 * r + sum(2 * o for o in config.object_radii),
+        object_max=max(config.object_radii, default=0.0),
     )

@@ -21,9 +21,13 @@ first tick (it needs its own pose), never per tick.
 
 from __future__ import annotations
 
+import functools
 import heapq
 import math
 from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
 
 from robot_agent.interfaces import StaticMap
 
@@ -326,3 +330,121 @@ def point_at(path: Sequence[Point], s: float) -> tuple[float, float, float]:
         acc += L
     x, y = path[-1]
     return x, y, 0.0
+
+
+# ------------------------------------------------------------- grid routes
+@functools.lru_cache(maxsize=8)
+def _map_field(smap: StaticMap, cell: float) -> npt.NDArray[np.float64]:
+    """:func:`clearance` (walls included) at each cell centre, indexed [i, j]
+    for x = (i + 0.5) cell, y = (j + 0.5) cell."""
+    w, h = smap.size
+    nx, ny = max(1, int(w / cell)), max(1, int(h / cell))
+    xs = (np.arange(nx) + 0.5) * cell
+    ys = (np.arange(ny) + 0.5) * cell
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    best = np.minimum(np.minimum(X, Y), np.minimum(w - X, h - Y))
+    for poly in smap.obstacles:
+        inside = np.ones_like(X, dtype=bool)
+        dist = np.full_like(X, np.inf)
+        for k in range(len(poly)):
+            ax, ay = poly[k]
+            bx, by = poly[(k + 1) % len(poly)]
+            ex, ey = bx - ax, by - ay
+            ll = ex * ex + ey * ey
+            t = np.clip(((X - ax) * ex + (Y - ay) * ey) / ll, 0.0, 1.0) if ll > 0 else 0.0
+            dist = np.minimum(dist, np.hypot(X - ax - t * ex, Y - ay - t * ey))
+            inside &= ex * (Y - ay) - ey * (X - ax) >= 0
+        best = np.minimum(best, np.where(inside, -dist, dist))
+    best.setflags(write=False)
+    return best
+
+
+def grid_route(smap: StaticMap, start: Point, goal: Point,
+               discs: tuple[tuple[float, float, float], ...], need: float, prefer: float,
+               escape: float, cell: float) -> tuple[Point, ...] | None:
+    """A route from ``start`` to ``goal`` that keeps ``need`` from the map's
+    obstacles and walls and keeps out of each disc (x, y, radius), or None.
+
+    A* on a grid of ``cell`` m squares; a cell's room c is its clearance
+    beyond those, at its centre (so along the route to within half a cell's
+    diagonal), and a step costs its length times 1 + (prefer - c) / prefer
+    where c < prefer, so the route runs down the middle of a narrow passage
+    rather than along one side of it. Cells within ``escape`` of the start are
+    passable whatever their room (the start itself may stand close to a
+    neighbour). The grid path is then pulled straight wherever a straight leg
+    has as much room (up to ``prefer``) as the cells it replaces. Returns the
+    waypoints after ``start``, ending at ``goal``."""
+    room = _map_field(smap, cell) - need
+    nx, ny = room.shape
+    xs = (np.arange(nx) + 0.5) * cell
+    ys = (np.arange(ny) + 0.5) * cell
+    for cx, cy, rad in discs:
+        i0 = max(0, int((cx - rad - prefer) / cell))
+        i1 = min(nx, int((cx + rad + prefer) / cell) + 2)
+        j0 = max(0, int((cy - rad - prefer) / cell))
+        j1 = min(ny, int((cy + rad + prefer) / cell) + 2)
+        if i0 >= i1 or j0 >= j1:
+            continue
+        X, Y = np.meshgrid(xs[i0:i1], ys[j0:j1], indexing="ij")
+        room[i0:i1, j0:j1] = np.minimum(room[i0:i1, j0:j1], np.hypot(X - cx, Y - cy) - rad)
+
+    def index(p: Point) -> tuple[int, int]:
+        return (min(nx - 1, max(0, int(p[0] / cell))), min(ny - 1, max(0, int(p[1] / cell))))
+
+    s, t = index(start), index(goal)
+    rl: list[list[float]] = room.tolist()
+    if rl[t[0]][t[1]] <= 0.0:
+        return None
+    esc = escape / cell
+
+    def passable(i: int, j: int) -> bool:
+        return rl[i][j] > 0.0 or math.hypot(i - s[0], j - s[1]) <= esc
+
+    steps = [(di, dj, math.hypot(di, dj) * cell) for di in (-1, 0, 1) for dj in (-1, 0, 1)
+             if di or dj]
+    dist = {s: 0.0}
+    prev: dict[tuple[int, int], tuple[int, int]] = {}
+    heap = [(0.0, 0.0, s)]
+    while heap:
+        _, d, c = heapq.heappop(heap)
+        if c == t:
+            break
+        if d > dist.get(c, math.inf):
+            continue
+        for di, dj, ln in steps:
+            i, j = c[0] + di, c[1] + dj
+            if not (0 <= i < nx and 0 <= j < ny) or not passable(i, j):
+                continue
+            nd = d + ln * (1.0 + max(0.0, prefer - rl[i][j]) / prefer)
+            if nd < dist.get((i, j), math.inf):
+                dist[(i, j)] = nd
+                prev[(i, j)] = c
+                heapq.heappush(heap, (nd + math.hypot(i - t[0], j - t[1]) * cell, nd, (i, j)))
+    if t not in dist:
+        return None
+    cells = [t]
+    while cells[-1] != s:
+        cells.append(prev[cells[-1]])
+    cells.reverse()
+    pts = [start, *(((i + 0.5) * cell, (j + 0.5) * cell) for i, j in cells[1:-1]), goal]
+    rooms = [rl[i][j] for i, j in cells]
+
+    def straight(a: int, b: int) -> bool:
+        low = min(min(rooms[a:b + 1]), prefer)
+        (ax, ay), (bx, by) = pts[a], pts[b]
+        n = max(1, int(math.ceil(math.hypot(bx - ax, by - ay) / (0.5 * cell))))
+        for k in range(n + 1):
+            i, j = index((ax + (bx - ax) * k / n, ay + (by - ay) * k / n))
+            if rl[i][j] < low - 1e-9:
+                return False
+        return True
+
+    out: list[Point] = []
+    a = 0
+    while a < len(pts) - 1:
+        b = a + 1
+        while b + 1 < len(pts) and straight(a, b + 1):
+            b += 1
+        out.append(pts[b])
+        a = b
+    return tuple((float(px), float(py)) for px, py in out)

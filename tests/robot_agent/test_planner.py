@@ -98,3 +98,60 @@ def test_a_bend_ending_at_the_goal_keeps_the_extension_beyond_it() -> None:
     end = path[-1]  # along the last leg, from the bend back to the goal
     assert math.isclose(math.hypot(end[0] - 6.3, end[1] - 1.0), 0.41, abs_tol=0.011)
     assert end[0] > 6.65
+
+
+def _passage(gap: float) -> StaticMap:
+    """A 3 x 2 m arena cut by a wall of two boxes, x 1.0-2.0, with a passage
+    ``gap`` wide centred on y = 1.0: the only way across."""
+    lo, hi = 1.0 - gap / 2, 1.0 + gap / 2
+    return StaticMap((3.0, 2.0), (_box(1.0, 0.0, 2.0, lo), _box(1.0, hi, 2.0, 2.0)),
+                     (2.6, 1.6), 0.2)
+
+
+def _route_room(m: StaticMap, start: tuple[float, float], route) -> float:
+    pts = [start, *route]
+    return min(planner.segment_clearance(m, pts[i], pts[i + 1], 0.005)
+               for i in range(len(pts) - 1))
+
+
+def test_a_grid_route_runs_down_the_middle_of_a_passage_and_keeps_its_room() -> None:
+    m = _passage(0.5)
+    start, goal = (0.4, 0.4), (2.6, 1.6)
+    route = planner.grid_route(m, start, goal, (), 0.15, 0.1, 0.0, 0.05)
+    assert route is not None and route[-1] == goal
+    assert _route_room(m, start, route) >= 0.15 - 1e-6
+    # through the passage: within a cell's half of its middle, not along a side
+    pts = [start, *route]
+    inside = [pts[i][1] + (pts[i + 1][1] - pts[i][1]) * (xq - pts[i][0])
+              / (pts[i + 1][0] - pts[i][0])
+              for i in range(len(pts) - 1) for xq in (1.1, 1.5, 1.9)
+              if pts[i][0] < xq <= pts[i + 1][0]]
+    assert len(inside) == 3 and all(abs(yq - 1.0) <= 0.03 for yq in inside), inside
+
+
+def test_a_grid_route_is_none_through_a_gap_without_its_room() -> None:
+    # 0.3 m across: a guider (r 0.1) with 0.05 m each side; the route asks 0.15
+    m = _passage(0.3)
+    assert planner.grid_route(m, (0.4, 0.4), (2.6, 1.6), (), 0.15, 0.1, 0.0, 0.05) is None
+    assert planner.grid_route(m, (0.4, 0.4), (2.6, 1.6), (), 0.12, 0.1, 0.0, 0.05) is not None
+
+
+def test_a_grid_route_keeps_out_of_discs() -> None:
+    m = _passage(0.5)
+    start, goal = (0.4, 0.4), (2.6, 1.6)
+    # a robot in the passage closes it
+    assert planner.grid_route(m, start, goal, ((1.5, 1.0, 0.21),), 0.15, 0.1, 0.0, 0.05) is None
+    # one on the straight way before it is passed with its radius to spare
+    disc = (0.7, 0.7, 0.2)
+    route = planner.grid_route(m, start, goal, (disc,), 0.15, 0.1, 0.0, 0.05)
+    assert route is not None
+    pts = [start, *route]
+    for i in range(len(pts) - 1):
+        (ax, ay), (bx, by) = pts[i], pts[i + 1]
+        for k in range(101):
+            qx, qy = ax + (bx - ax) * k / 100, ay + (by - ay) * k / 100
+            assert math.hypot(qx - disc[0], qy - disc[1]) >= disc[2] - 1e-6
+    # a start deep in a disc's reach gets out within ``escape``, not at all without
+    near = ((0.42, 0.45, 0.21),)
+    assert planner.grid_route(m, start, goal, near, 0.15, 0.1, 0.0, 0.05) is None
+    assert planner.grid_route(m, start, goal, near, 0.15, 0.1, 0.15, 0.05) is not None
