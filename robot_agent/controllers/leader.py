@@ -140,6 +140,7 @@ walk beside it.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
@@ -508,6 +509,15 @@ def _outside_lane(rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, 
     return pts
 
 
+@functools.lru_cache(maxsize=256)
+def _routed(smap: StaticMap, start: Point, goal: Point,
+            discs: tuple[tuple[float, float, float], ...], need: float, prefer: float,
+            escape: float, cell: float) -> tuple[Point, ...] | None:
+    """:func:`planner.grid_route`, remembered: a standing leader asks the same
+    question every tick until somebody moves."""
+    return planner.grid_route(smap, start, goal, discs, need, prefer, escape, cell)
+
+
 class LeaderController:
     def initial_state(self, config: AgentConfig) -> LeaderState:
         rows: list[list[tuple[int, str]]] = [[], []]
@@ -711,7 +721,7 @@ class LeaderController:
                 elif not gl[k]:
                     first_pick[k] = self._pick(rows, est, k + 1, x, y, gamma,
                                                config.static_map, g, set(), None, push_last,
-                                               None, keep())
+                                               None, keep(), True)
                     if first_pick[k] is None:
                         # No guider has a clear lane into the slot: obstacles close
                         # every way (a slanted face beside it, a box at the leader's
@@ -844,7 +854,7 @@ class LeaderController:
                     pick = first_pick[k]
                     if pick is None or busy or lanes or chase:
                         pick = self._pick(rows, est, k + 1, x, y, gamma, smap, g, busy, lanes,
-                                          push_last, chase, keep())
+                                          push_last, chase, keep(), True)
                     if pick is None:
                         continue
                     gid, style, lane = pick
@@ -916,7 +926,7 @@ class LeaderController:
     @staticmethod
     def _pusher_near(percept: SensePacket, config: AgentConfig, g: Gains) -> bool:
         """The pusher (range and bearing) is within the object chain plus ``lead_wait``."""
-        chain = 2 * g.r + sum(2 * x for x in config.object_radii)
+        chain = g.chain
         for n in percept.neighbours:
             if n.id == "P":
                 return n.distance <= chain + g.lead_wait
@@ -927,7 +937,7 @@ class LeaderController:
                g: Gains) -> float:
         """How far ahead of the pusher the leader may ever get: the object chain
         plus ``lead_wait`` plus one full row."""
-        chain = 2 * g.r + sum(2 * o for o in config.object_radii)
+        chain = g.chain
         n_row = max(len(rows[0]), len(rows[1]), 1)
         return chain + g.lead_wait + n_row * (2 * g.r + g.eps)
 
@@ -1407,7 +1417,7 @@ class LeaderController:
               row: int, x: float, y: float, gamma: float, smap: StaticMap | None, g: Gains,
               busy: set[str], lanes: set[int] | None = None,
               push: Point | None = None, chase: set[int] | None = None,
-              keep: frozenset[str] = frozenset()
+              keep: frozenset[str] = frozenset(), route: bool = False
               ) -> tuple[str, int, tuple[Point, ...]] | None:
         """Which guider fills row ``row``'s slot, which way round (its style), and its lane.
 
@@ -1426,13 +1436,15 @@ class LeaderController:
         round. After an obstacle stranded a row (paper-one-obstacle), both
         slots then fill in one trip instead of two, the re-symmetrising too.
         ``keep``: radio bridges (:meth:`_Radio.bridges`), never picked; a
-        corridor lane must also keep clear of the guiders standing."""
+        corridor lane must also keep clear of the guiders standing. With
+        ``route``, when none of those lanes is clear and no other guider is
+        sent this cycle, a routed lane (:meth:`_grid_pick`)."""
         used = lanes or set()
         chasing = chase or set()
         need = g.r + g.lane_clear
         body = 2 * g.r + 0.25 * g.eps
         seen: set[tuple[str, int]] = set()
-        for gid, style in self._candidates(rows, est, row, x, y, gamma, smap, g, busy):
+        for gid, style in self._candidates(rows, est, row, x, y, gamma, smap, g, busy, push):
             crosses = style != (1 if row == 1 else -1)
             follows = style in chasing and not crosses
             if (style in used and not follows) or (gid, style) in seen or gid not in est \
@@ -1457,6 +1469,51 @@ class LeaderController:
                                                              pts[3], g, gid)):
                         continue
                 return gid, style, lane
+        if route and smap is not None and push is not None and not busy:
+            return self._grid_pick(rows, est, row, x, y, gamma, smap, g, push, keep)
+        return None
+
+    def _grid_pick(self, rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
+                   row: int, x: float, y: float, gamma: float, smap: StaticMap, g: Gains,
+                   push: Point, keep: frozenset[str]
+                   ) -> tuple[str, int, tuple[Point, ...]] | None:
+        """A lane routed on the model (:func:`planner.grid_route`) for the first
+        candidate that has one, to the point beside row ``row``'s slot, outside.
+
+        The fixed routes of :meth:`_lane` go along a row's outside, round the
+        back or up the corridor behind the pusher, in straight legs. Small
+        boxes on alternating sides, each 0.3 m from the side walls, close them
+        all once the pusher stands beside the second box: its row is stranded
+        behind that box with no room over it, the other row's stragglers stand
+        behind the first box, and the straight corridor leg runs into the
+        guiders that stand where the corridor bends. The team waited there,
+        1.1 m short, for ever. The route keeps r + 2 ``lane_clear`` from the
+        map (no way through a gap a guider jams in) and a body's width from
+        every guider the model has standing, the leader, the pusher and the
+        objects between them, and runs down the middle of the passages it
+        takes."""
+        off = 2 * g.r + g.eps
+        width = 2 * g.r + g.s_desired
+        body = 2 * g.r + 0.25 * g.eps
+        style = 1 if row == 1 else -1
+        goal = _frame(x, y, gamma)[2](0.0, _row_sign(row) * (off + width))
+        wide = max(g.r, g.object_max) + g.r + 0.25 * g.eps  # round the objects' line
+        n = max(2, math.ceil(math.hypot(x - push[0], y - push[1]) / g.plan_grid))
+        fixed = [(x, y, body), (push[0], push[1], body),
+                 *((push[0] + (x - push[0]) * i / n, push[1] + (y - push[1]) * i / n, wide)
+                   for i in range(1, n))]
+        tried: set[str] = set()
+        for gid, _ in self._candidates(rows, est, row, x, y, gamma, smap, g, set(), push):
+            if gid in tried or gid in keep or gid not in est:
+                continue
+            tried.add(gid)
+            discs = tuple((round(qx, 2), round(qy, 2), body) for i, (qx, qy) in sorted(est.items())
+                          if i != gid) + tuple(fixed)
+            p0 = est[gid]
+            route = _routed(smap, (round(p0[0], 2), round(p0[1], 2)), goal, discs,
+                            g.r + 2 * g.lane_clear, g.r, body, g.plan_grid)
+            if route is not None:
+                return gid, style, tuple((px - p0[0], py - p0[1]) for px, py in route)
         return None
 
     @staticmethod
@@ -1485,8 +1542,13 @@ class LeaderController:
 
     def _candidates(self, rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
                     row: int, x: float, y: float, gamma: float, smap: StaticMap | None,
-                    g: Gains, busy: set[str]) -> list[tuple[str, int]]:
-        """(guider, style) candidates for row ``row``'s slot, most wanted first."""
+                    g: Gains, busy: set[str], push: Point | None = None
+                    ) -> list[tuple[str, int]]:
+        """(guider, style) candidates for row ``row``'s slot, most wanted first.
+
+        ``push``: the pusher's reading; a guider of the row behind the head
+        that alone flanks the pusher on the row's side is no stand-in for a
+        stranded tail (see below)."""
         own_style = 1 if row == 1 else -1
         other = 2 if row == 1 else 1
         off = 2 * g.r + g.eps
@@ -1523,12 +1585,56 @@ class LeaderController:
         if t2 is not None:
             out.append((t2, -own_style))
         # The tail stranded behind an obstacle (no lane from it): the rearmost
-        # guider of the row that has one, never the head.
+        # guider of the row that has one, never the head, and never the
+        # pusher's only flank on this side: three boxes on alternating sides,
+        # the left row stranded behind the second; its last guider past that
+        # box stood by the pusher, was sent on to the head, and the pusher
+        # stood for good, the next guider 0.504 m off (push_flank 0.5 m).
+        sole = self._sole_flank(rows[row - 1], est, push, x, y, gamma, row, smap, g,
+                                g.chain) if push is not None else None
         for gid in reversed(mine[1:-1]):
-            out.append((gid, own_style))
+            if gid != sole:
+                out.append((gid, own_style))
         if mine:
             out.append((mine[-1], own_style))
         return out
+
+    @staticmethod
+    def _sole_flank(mine: Sequence[str], est: dict[str, Point], push: Point, x: float,
+                    y: float, gamma: float, row: int, smap: StaticMap | None, g: Gains,
+                    chain: float) -> str | None:
+        """The guider of ``mine`` (row ``row``) without which the pusher, by the
+        model, finds the row's side free somewhere on its way from ``push`` to
+        where the objects pack against the leader (``chain`` behind it): no
+        other guider of the row within ``push_flank`` of it, 20 deg or more
+        off its heading (as the pusher counts one), and no obstacle walling
+        it (as :meth:`_walled_run` has it); None if it has no such one."""
+        sk = _row_sign(row)
+        ux, uy = math.cos(gamma), math.sin(gamma)
+        nx, ny = sk * -uy, sk * ux
+        gap = 2 * g.r
+        travel = max(0.0, (x - push[0]) * ux + (y - push[1]) * uy - chain)
+        lo = math.sin(math.radians(20.0))
+        ids = [i for i in mine if i in est]
+        step = 0.5 * g.r
+        needed: str | None = None
+        for n in range(int(travel / step) + 1):
+            px, py = push[0] + n * step * ux, push[1] + n * step * uy
+            if smap is not None and planner.clearance(smap, px + g.r * nx, py + g.r * ny) < gap:
+                continue
+            by = []
+            for i in ids:
+                dx, dy = est[i][0] - px, est[i][1] - py
+                d = math.hypot(dx, dy)
+                if 0.0 < d <= g.push_flank and nx * dx + ny * dy > d * lo:
+                    by.append(i)
+                    if len(by) > 1:
+                        break
+            if len(by) == 1:
+                if needed is not None and needed != by[0]:
+                    return None  # two guiders each alone somewhere: leave it to the cycle
+                needed = by[0]
+        return needed
 
     def _choose_phi(self, smap: StaticMap | None, sx: float, sy: float, px: float, py: float,
                     gamma: float, row: int, g: Gains) -> float:

@@ -760,3 +760,96 @@ def test_the_leader_s_own_links_count_at_the_radio_s_full_reach() -> None:
     # a row joined by one 0.57 m link between two guiders does hang
     est["G2"], est["G3"] = (4.75, 1.37), (4.5, 1.37)
     assert _hanging(rows, est, (5.55, 0.95), None, cfg) == frozenset({"G2", "G3"})
+
+
+def test_a_lane_is_routed_round_the_guiders_when_no_fixed_route_reaches_the_slot() -> None:
+    # Small boxes on alternating sides (``_close_boxes``), 200 s into a run:
+    # the pusher stands by the second box, the leader past it, both slots
+    # free. The left row is stranded behind that box with no room over it;
+    # the right row's stragglers (G7, G1) stand behind the first; every fixed
+    # route (a row's outside, round the back, straight up the corridor) runs
+    # into a box or a guider, and the team waited here for good. A lane routed
+    # on the model goes between the guiders and the boxes, down the middle of
+    # the passages, to the slot's outside.
+    from robot_agent.controllers import planner
+    from robot_agent.params import gains as _gains
+
+    smap = _close_boxes()
+    g = _gains(config(smap))
+    rows = (("G11", "G12", "G7", "G1", "G6"),
+            ("G2", "G3", "G4", "G5", "G13", "G14", "G8", "G9", "G10"))
+    est = {"G1": (2.3, 0.75), "G10": (1.8, 1.25), "G11": (4.99, 0.85), "G12": (4.72, 0.85),
+           "G13": (2.93, 1.16), "G14": (2.67, 1.2), "G2": (4.35, 1.32), "G3": (4.09, 1.27),
+           "G4": (3.8, 1.22), "G5": (3.46, 1.16), "G6": (4.23, 0.83), "G7": (2.57, 0.71),
+           "G8": (2.3, 1.25), "G9": (2.05, 1.25)}
+    push, x, y, gamma = (4.77, 1.16), 5.51, 1.02, -0.217
+    keep = frozenset({"G3", "G4", "G5", "G6", "G8", "G11", "G12", "G13", "G14"})  # its links
+    c = LeaderController()
+    assert c._pick(rows, est, 1, x, y, gamma, smap, g, set(), None, push, None, keep) is None
+    pick = c._pick(rows, est, 1, x, y, gamma, smap, g, set(), None, push, None, keep, True)
+    assert pick is not None
+    gid, style, lane = pick
+    assert gid not in keep and style == +1
+    p0 = est[gid]
+    pts = [p0, *((p0[0] + a, p0[1] + b) for a, b in lane)]
+    slot = (x + 0.25 * math.sin(gamma), y - 0.25 * math.cos(gamma))
+    assert math.hypot(pts[-1][0] - slot[0], pts[-1][1] - slot[1]) < 0.3  # beside it
+    # the route's room holds at its grid cells' centres: to within half a
+    # cell's diagonal along the legs
+    tol = g.plan_grid * math.sqrt(0.5) + 1e-6
+    body = 2 * g.r + 0.25 * g.eps
+    for i in range(len(pts) - 1):
+        (ax, ay), (bx, by) = pts[i], pts[i + 1]
+        for k in range(41):
+            qx, qy = ax + (bx - ax) * k / 40, ay + (by - ay) * k / 40
+            if math.hypot(qx - p0[0], qy - p0[1]) > 0.15:  # out of its own start
+                assert planner.clearance(smap, qx, qy) >= g.r + 2 * g.lane_clear - tol
+                for j, (ex, ey) in est.items():
+                    assert j == gid or math.hypot(qx - ex, qy - ey) >= body - tol, j
+                assert math.hypot(qx - x, qy - y) >= body - tol
+
+
+def _three_boxes() -> StaticMap:
+    """Three 0.8 x 0.6 m boxes on alternating sides, 1.8 m apart, 0.15 m from
+    the walls of a 9 x 2 m arena: right, left, right."""
+    def box(cx: float, cy: float) -> tuple[tuple[float, float], ...]:
+        return ((cx - 0.4, cy - 0.3), (cx + 0.4, cy - 0.3), (cx + 0.4, cy + 0.3),
+                (cx - 0.4, cy + 0.3))
+    return StaticMap(size=(9.0, 2.0), obstacles=(box(3.0, 0.45), box(4.8, 1.55), box(6.6, 0.45)),
+                     goal=(8.3, 1.0), goal_radius=0.4)
+
+
+def test_the_pusher_s_only_flank_is_no_stand_in_for_a_stranded_tail() -> None:
+    # Three boxes (``_three_boxes``), 327 s into a run: the pusher is coming
+    # past the second box; the left row is stranded behind it but for its head
+    # G6 and G9, which stands by the pusher. Without G9 the pusher finds its
+    # left free from about 5.34 m on (the box's corner beyond its reach, G6
+    # further than push_flank) on its way to the objects packed at the
+    # leader: it stood there for good when G9 was sent to the head, with G6
+    # 0.504 m off.
+    from robot_agent.params import gains as _gains
+
+    smap = _three_boxes()
+    cfg = config(smap)
+    g = _gains(cfg)
+    rows = (("G7", "G8", "G10", "G11", "G12", "G13", "G14"),
+            ("G6", "G9", "G1", "G2", "G3", "G4", "G5"))
+    est = {"G1": (4.21, 1.25), "G10": (5.27, 0.75), "G11": (5.0, 0.75), "G12": (4.74, 0.75),
+           "G13": (4.48, 0.75), "G14": (4.21, 0.75), "G2": (3.92, 1.25), "G3": (3.62, 1.25),
+           "G4": (3.36, 1.25), "G5": (3.1, 1.25), "G6": (5.8, 1.25), "G7": (5.8, 0.75),
+           "G8": (5.53, 0.75), "G9": (5.39, 1.25)}
+    push, x, y = (5.2, 1.0), 6.09, 1.0
+    c = LeaderController()
+    assert math.isclose(g.chain, 2 * g.r + 2 * (0.14 + 0.12))
+    assert c._sole_flank(rows[1], est, push, x, y, 0.0, 2, smap, g, g.chain) == "G9"
+    cands = [i for i, _ in c._candidates(rows, est, 2, x, y, 0.0, smap, g, set(), push)]
+    assert "G9" not in cands
+    assert "G9" in [i for i, _ in c._candidates(rows, est, 2, x, y, 0.0, smap, g, set())]
+    # the stranded guiders have no lane: nobody is sent
+    assert c._pick(rows, est, 2, x, y, 0.0, smap, g, set(), None, push, None,
+                   frozenset({"G6"}), True) is None
+    # with another guider of the row by the pusher, G9 is not alone there
+    est2 = {**est, "G6": (5.62, 1.25)}
+    assert c._sole_flank(rows[1], est2, push, x, y, 0.0, 2, smap, g, g.chain) is None
+    # nor before the second box, which walls the pusher's left all the way
+    assert c._sole_flank(rows[1], est, (4.6, 1.0), 5.3, 1.0, 0.0, 2, smap, g, g.chain) is None
