@@ -1468,6 +1468,16 @@ class LeaderController:
                                          and self._gap_clear(smap, est, rows, style, pts[2],
                                                              pts[3], g, gid)):
                         continue
+                    # Round the back, the crossing is laid in the leader's
+                    # frame: where the path bends, the rows' tails stand
+                    # askew to it, and the crossing may run through the
+                    # other row (0.6 x 0.45 m boxes on alternating sides, the
+                    # path 15 deg up: it ran 0.1 m from the centre of that
+                    # row's tail, sent on in the same cycle and still there;
+                    # the follower strayed into the corridor for good).
+                    if not corridor and gid not in rows[0 if style > 0 else 1] \
+                            and not _robots_clear(est, gid, pts[:4], body):
+                        continue
                 return gid, style, lane
         if route and smap is not None and push is not None and not busy:
             return self._grid_pick(rows, est, row, x, y, gamma, smap, g, push, keep)

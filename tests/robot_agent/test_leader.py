@@ -853,3 +853,42 @@ def test_the_pusher_s_only_flank_is_no_stand_in_for_a_stranded_tail() -> None:
     assert c._sole_flank(rows[1], est2, push, x, y, 0.0, 2, smap, g, g.chain) is None
     # nor before the second box, which walls the pusher's left all the way
     assert c._sole_flank(rows[1], est, (4.6, 1.0), 5.3, 1.0, 0.0, 2, smap, g, g.chain) is None
+
+
+def test_a_crossing_round_the_back_keeps_clear_of_the_other_row_s_tail_where_the_path_bends(
+) -> None:
+    # 0.6 x 0.45 m boxes on alternating sides (right at x 3.4, left at 5.1),
+    # 122 s into a run: the path runs 15 deg up towards the gap by the second
+    # box, and the rows stand 2.4 m back along the axis. The right row's tail
+    # G3 would cross behind the formation to the left row's outside in the
+    # leader's frame: askew to the rows, through the spot of the left row's
+    # tail G10 (sent on to the right slot in the same cycle). It strayed into
+    # the corridor and the team stood for good. The left row's next tail, G9,
+    # follows G10 along its own row's outside instead.
+    from robot_agent.controllers.leader import _robots_clear
+    from robot_agent.params import gains as _gains
+
+    def box(cx: float, cy: float) -> tuple[tuple[float, float], ...]:
+        return ((cx - 0.3, cy - 0.225), (cx + 0.3, cy - 0.225), (cx + 0.3, cy + 0.225),
+                (cx - 0.3, cy + 0.225))
+
+    smap = StaticMap(size=(7.0, 2.0), obstacles=(box(3.4, 0.45), box(5.1, 1.55)),
+                     goal=(6.3, 1.0), goal_radius=0.4)
+    g = _gains(config(smap))
+    rows = (("G11", "G7", "G1", "G2", "G3"),
+            ("G4", "G5", "G6", "G12", "G13", "G14", "G8", "G9", "G10"))
+    est = {"G1": (2.3, 0.75), "G10": (1.8, 1.25), "G11": (3.91, 0.67), "G12": (3.08, 1.14),
+           "G13": (2.82, 1.19), "G14": (2.57, 1.23), "G2": (2.05, 0.75), "G3": (1.8, 0.75),
+           "G4": (3.88, 1.18), "G5": (3.62, 1.13), "G6": (3.35, 1.12), "G7": (2.57, 0.73),
+           "G8": (2.3, 1.25), "G9": (2.05, 1.25)}
+    x, y, gamma, push = 4.2, 0.99, 0.264, (3.33, 0.88)
+    body = 2 * g.r + 0.25 * g.eps
+    c = LeaderController()
+    lane = c._lane(rows, est, "G3", -1, 2, x, y, gamma, push, g)
+    p0 = est["G3"]
+    back = [p0, *((p0[0] + a, p0[1] + b) for a, b in lane)]
+    assert not _robots_clear(est, "G3", back[:4], body)  # through G10's spot
+    # G10 already bound round the front for the right slot (the chase rule
+    # lets a second guider follow it in that lane)
+    pick = c._pick(rows, est, 2, x, y, gamma, smap, g, {"G10"}, {-1, 0}, push, {-1})
+    assert pick is not None and pick[0] == "G9" and pick[1] == -1
