@@ -126,6 +126,21 @@ rules, each from a deadlock seen in ``alternating`` (0.9 m between boxes):
   stands across from the row's nearest one, a link the model counts on
   (:data:`_LINK`), kept there while the row would hang without it.
 
+Routed lanes (not in the paper). The lanes above are fixed shapes: a row's
+outside, round the back, up the corridor, in straight legs. Where none of
+them is clear for any guider (small boxes on alternating sides, 0.3 m from
+the walls: the second box's row is stranded behind it with no room over it,
+and the corridor bends past guiders standing askew), the leader routes one
+on its model (:meth:`LeaderController._grid_pick`, :func:`planner.grid_route`):
+A* on a grid that keeps r + 2 ``lane_clear`` from the map and a body's width
+from every guider it has standing, from itself, the pusher and the objects
+between them, down the middle of the passages, to the slot's outside. A
+guider that alone flanks the pusher on its row's side over the pusher's way
+to the leader is never sent as a stand-in for a stranded tail
+(:meth:`LeaderController._sole_flank`), and a lane round the back keeps clear
+of the guiders standing up to the other row's outside (where the path bends
+the crossing, laid in the leader's frame, runs askew to the rows).
+
 Keeping the radio (not in the paper; orders and gossip hop along the rows).
 The leader keeps a radio graph of its model (:class:`_Radio`: itself, the
 pusher, the guiders where it has them standing, linked within radio range).
@@ -1617,8 +1632,9 @@ class LeaderController:
         model, finds the row's side free somewhere on its way from ``push`` to
         where the objects pack against the leader (``chain`` behind it): no
         other guider of the row within ``push_flank`` of it, 20 deg or more
-        off its heading (as the pusher counts one), and no obstacle walling
-        it (as :meth:`_walled_run` has it); None if it has no such one."""
+        off its heading (as the pusher counts one), and no obstacle within a
+        guider's width (2r) of its side; None if it has no such one, or if
+        two guiders each stand alone there somewhere on the way."""
         sk = _row_sign(row)
         ux, uy = math.cos(gamma), math.sin(gamma)
         nx, ny = sk * -uy, sk * ux

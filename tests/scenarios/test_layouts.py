@@ -29,6 +29,8 @@ NAMES = [
     "triangle",
     "slanted-bar",
     "turn-sharp",
+    "alternating-small",
+    "alternating-three",
 ]
 
 
