@@ -809,14 +809,18 @@ def test_a_lane_is_routed_round_the_guiders_when_no_fixed_route_reaches_the_slot
                 assert math.hypot(qx - x, qy - y) >= body - tol
 
 
+def _centred_box(cx: float, cy: float, w: float, h: float) -> tuple[tuple[float, float], ...]:
+    """A w x h box centred on (cx, cy), counter-clockwise."""
+    return ((cx - w / 2, cy - h / 2), (cx + w / 2, cy - h / 2), (cx + w / 2, cy + h / 2),
+            (cx - w / 2, cy + h / 2))
+
+
 def _three_boxes() -> StaticMap:
     """Three 0.8 x 0.6 m boxes on alternating sides, 1.8 m apart, 0.15 m from
     the walls of a 9 x 2 m arena: right, left, right."""
-    def box(cx: float, cy: float) -> tuple[tuple[float, float], ...]:
-        return ((cx - 0.4, cy - 0.3), (cx + 0.4, cy - 0.3), (cx + 0.4, cy + 0.3),
-                (cx - 0.4, cy + 0.3))
-    return StaticMap(size=(9.0, 2.0), obstacles=(box(3.0, 0.45), box(4.8, 1.55), box(6.6, 0.45)),
-                     goal=(8.3, 1.0), goal_radius=0.4)
+    boxes = tuple(_centred_box(cx, cy, 0.8, 0.6) for cx, cy in ((3.0, 0.45), (4.8, 1.55),
+                                                               (6.6, 0.45)))
+    return StaticMap(size=(9.0, 2.0), obstacles=boxes, goal=(8.3, 1.0), goal_radius=0.4)
 
 
 def test_the_pusher_s_only_flank_is_no_stand_in_for_a_stranded_tail() -> None:
@@ -868,11 +872,8 @@ def test_a_crossing_round_the_back_keeps_clear_of_the_other_row_s_tail_where_the
     from robot_agent.controllers.leader import _robots_clear
     from robot_agent.params import gains as _gains
 
-    def box(cx: float, cy: float) -> tuple[tuple[float, float], ...]:
-        return ((cx - 0.3, cy - 0.225), (cx + 0.3, cy - 0.225), (cx + 0.3, cy + 0.225),
-                (cx - 0.3, cy + 0.225))
-
-    smap = StaticMap(size=(7.0, 2.0), obstacles=(box(3.4, 0.45), box(5.1, 1.55)),
+    smap = StaticMap(size=(7.0, 2.0), obstacles=(_centred_box(3.4, 0.45, 0.6, 0.45),
+                                                 _centred_box(5.1, 1.55, 0.6, 0.45)),
                      goal=(6.3, 1.0), goal_radius=0.4)
     g = _gains(config(smap))
     rows = (("G11", "G7", "G1", "G2", "G3"),
