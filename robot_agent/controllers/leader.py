@@ -566,7 +566,7 @@ class LeaderController:
         if smap is None:
             return replace(s, path=((x, y), (x + math.cos(th), y + math.sin(th))), gamma=th,
                            est=tuple(sorted(est)))
-        big = max([g.r, *config.object_radii])
+        big = max(g.r, g.object_max)
         # the leader stops where the chain of objects behind it is centred on the goal
         offs = []
         acc = g.r
@@ -767,13 +767,13 @@ class LeaderController:
             if not p_flank[0] and not p_flank[1] and len(rows[1]) < len(rows[0]):
                 want_rear = 1
         elif p_flank is None and push_last is not None \
-                and not self._pusher_near(percept, config, g):
+                and not self._pusher_near(percept, g):
             # no word from the pusher (nobody relays between it and the rows
             # ahead): the model's guess of its free side
             want_rear = self._model_free_side(rows, est, push_last, gamma, config, g)
         rear_busy = any(t.rear for t in travellers)
         if mode == MOVE and push_last is not None and \
-                math.hypot(x - push_last[0], y - push_last[1]) > self._reach(rows, config, g):
+                math.hypot(x - push_last[0], y - push_last[1]) > self._reach(rows, g):
             mode = STOP_S  # never run away from the objects it leads
         # A side counted as the obstacles' only because no lane reaches it lets
         # the leader go on alone; it never goes on so far that nobody is left
@@ -811,7 +811,7 @@ class LeaderController:
         if mode == STOP_S and not done and guard[0] and guard[1] and not alone \
                 and not any(t.phase == "line" for t in travellers) and not rear_busy \
                 and rear_pick is None and ahead_pick is None and gather is None \
-                and (self._pusher_near(percept, config, g)
+                and (self._pusher_near(percept, g)
                      or self._pusher_unflanked(rows, est, push_last, x, y, gamma, config, g)):
             mode = MOVE  # E1L
         # --- Algorithm 4 (orders), only in stop
@@ -939,22 +939,19 @@ class LeaderController:
 
     # ------------------------------------------------------------------ helpers
     @staticmethod
-    def _pusher_near(percept: SensePacket, config: AgentConfig, g: Gains) -> bool:
+    def _pusher_near(percept: SensePacket, g: Gains) -> bool:
         """The pusher (range and bearing) is within the object chain plus ``lead_wait``."""
-        chain = g.chain
         for n in percept.neighbours:
             if n.id == "P":
-                return n.distance <= chain + g.lead_wait
+                return n.distance <= g.chain + g.lead_wait
         return False
 
     @staticmethod
-    def _reach(rows: tuple[tuple[str, ...], tuple[str, ...]], config: AgentConfig,
-               g: Gains) -> float:
+    def _reach(rows: tuple[tuple[str, ...], tuple[str, ...]], g: Gains) -> float:
         """How far ahead of the pusher the leader may ever get: the object chain
         plus ``lead_wait`` plus one full row."""
-        chain = g.chain
         n_row = max(len(rows[0]), len(rows[1]), 1)
-        return chain + g.lead_wait + n_row * (2 * g.r + g.eps)
+        return g.chain + g.lead_wait + n_row * (2 * g.r + g.eps)
 
     @staticmethod
     def _pusher_unflanked(rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
@@ -969,7 +966,7 @@ class LeaderController:
         full row's length ahead of the pusher (it never runs away further)."""
         if push is None:
             return False
-        if math.hypot(x - push[0], y - push[1]) > LeaderController._reach(rows, config, g):
+        if math.hypot(x - push[0], y - push[1]) > LeaderController._reach(rows, g):
             return False
         return LeaderController._model_free_side(rows, est, push, gamma, config, g) is not None
 
@@ -1615,8 +1612,8 @@ class LeaderController:
         # the left row stranded behind the second; its last guider past that
         # box stood by the pusher, was sent on to the head, and the pusher
         # stood for good, the next guider 0.504 m off (push_flank 0.5 m).
-        sole = self._sole_flank(rows[row - 1], est, push, x, y, gamma, row, smap, g,
-                                g.chain) if push is not None else None
+        sole = self._sole_flank(rows[row - 1], est, push, x, y, gamma, row, smap, g) \
+            if push is not None and len(mine) > 2 else None
         for gid in reversed(mine[1:-1]):
             if gid != sole:
                 out.append((gid, own_style))
@@ -1626,11 +1623,11 @@ class LeaderController:
 
     @staticmethod
     def _sole_flank(mine: Sequence[str], est: dict[str, Point], push: Point, x: float,
-                    y: float, gamma: float, row: int, smap: StaticMap | None, g: Gains,
-                    chain: float) -> str | None:
+                    y: float, gamma: float, row: int, smap: StaticMap | None, g: Gains
+                    ) -> str | None:
         """The guider of ``mine`` (row ``row``) without which the pusher, by the
         model, finds the row's side free somewhere on its way from ``push`` to
-        where the objects pack against the leader (``chain`` behind it): no
+        where the objects pack against the leader (``Gains.chain`` behind it): no
         other guider of the row within ``push_flank`` of it, 20 deg or more
         off its heading (as the pusher counts one), and no obstacle within a
         guider's width (2r) of its side; None if it has no such one, or if
@@ -1639,7 +1636,7 @@ class LeaderController:
         ux, uy = math.cos(gamma), math.sin(gamma)
         nx, ny = sk * -uy, sk * ux
         gap = 2 * g.r
-        travel = max(0.0, (x - push[0]) * ux + (y - push[1]) * uy - chain)
+        travel = max(0.0, (x - push[0]) * ux + (y - push[1]) * uy - g.chain)
         lo = math.sin(math.radians(20.0))
         ids = [i for i in mine if i in est]
         step = 0.5 * g.r

@@ -113,9 +113,9 @@ def _object_bearing(ranges: Sequence[float], angles: Sequence[float], s_max: flo
 
 
 def chain_length(config: AgentConfig) -> float:
-    """Leader-to-pusher centre distance with the objects packed between them (eq. (1))."""
-    r = config.robot.radius
-    return 2 * r + sum(2 * x for x in config.object_radii)
+    """Leader-to-pusher centre distance with the objects packed between them
+    (eq. (1)): ``Gains.chain``."""
+    return cached_gains(config).chain
 
 
 def flanks(percept: SensePacket, config: AgentConfig, g: Gains

@@ -845,7 +845,7 @@ def test_the_pusher_s_only_flank_is_no_stand_in_for_a_stranded_tail() -> None:
     push, x, y = (5.2, 1.0), 6.09, 1.0
     c = LeaderController()
     assert math.isclose(g.chain, 2 * g.r + 2 * (0.14 + 0.12))
-    assert c._sole_flank(rows[1], est, push, x, y, 0.0, 2, smap, g, g.chain) == "G9"
+    assert c._sole_flank(rows[1], est, push, x, y, 0.0, 2, smap, g) == "G9"
     cands = [i for i, _ in c._candidates(rows, est, 2, x, y, 0.0, smap, g, set(), push)]
     assert "G9" not in cands
     assert "G9" in [i for i, _ in c._candidates(rows, est, 2, x, y, 0.0, smap, g, set())]
@@ -854,9 +854,9 @@ def test_the_pusher_s_only_flank_is_no_stand_in_for_a_stranded_tail() -> None:
                    frozenset({"G6"}), True) is None
     # with another guider of the row by the pusher, G9 is not alone there
     est2 = {**est, "G6": (5.62, 1.25)}
-    assert c._sole_flank(rows[1], est2, push, x, y, 0.0, 2, smap, g, g.chain) is None
+    assert c._sole_flank(rows[1], est2, push, x, y, 0.0, 2, smap, g) is None
     # nor before the second box, which walls the pusher's left all the way
-    assert c._sole_flank(rows[1], est, (4.6, 1.0), 5.3, 1.0, 0.0, 2, smap, g, g.chain) is None
+    assert c._sole_flank(rows[1], est, (4.6, 1.0), 5.3, 1.0, 0.0, 2, smap, g) is None
 
 
 def test_a_crossing_round_the_back_keeps_clear_of_the_other_row_s_tail_where_the_path_bends(
