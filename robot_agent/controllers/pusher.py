@@ -21,11 +21,15 @@ term of E1P: right after a tail leaves, the next guider of the row stands
 Pushing (Alg. 3): forward at ``push_speed``, turning towards the side whose
 reading is larger (the freer side: Alg. 3's counter-clockwise when the left
 is free, clockwise when the right is), as a weak, clipped proportional law
-on the difference of the side readings, plus the push-towards-a-goal law
-with the leader as the goal: steer to b_o + K (b_o - b_L), b_o the bearing
-of the object ahead (front rays), b_L the leader's (range and bearing), so
-the pusher slides round behind the object until the object lies on the line
-to the leader (a round object pushed off-centre otherwise slips sideways).
+on the difference of the side readings, plus a turn towards
+b_L + clip(K (b_o - b_L), +-0.35 rad), b_o the bearing of the object ahead
+(front rays), b_L the leader's (range and bearing). With K = 1 that is: keep
+the object ahead dead ahead, but never head more than 0.35 rad off the
+leader, so the chain is pushed towards the leader and the corridor's rows
+keep it straight. (The textbook push-towards-a-goal law, b_o + K (b_o - b_L),
+slides the pusher round behind the object instead. Tried with K = 1 on
+three runs that already failed, it left the objects further out: 2.7 and
+4.8 m from the goal instead of 0.8 and 1.4 m, and 0.73 m instead of 0.10 m.)
 When the leader is beyond range-and-bearing reach (a chain of three
 objects is nearly as long as the reach) the pusher keeps the object ahead
 dead ahead instead (at the start it drives up to the objects that way).

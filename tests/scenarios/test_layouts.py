@@ -16,7 +16,11 @@ from tests.scenarios._pool import run_all
 LAYOUTS = Path(__file__).parent / "layouts"
 
 
+# The longest runs first: the pool hands them out in this order, so a long
+# run started last would leave the other cores idle while it finishes.
 NAMES = [
+    "alternating-three",
+    "alternating",
     "box-left",
     "slanted",
     "three-objects",
@@ -30,7 +34,6 @@ NAMES = [
     "slanted-bar",
     "turn-sharp",
     "alternating-small",
-    "alternating-three",
 ]
 
 
