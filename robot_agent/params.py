@@ -99,6 +99,10 @@ DEFAULTS: dict[str, tuple[float, str, str]] = {
     "approach_lane_r": (3.5, "r", "choice: length of the approach lane checked for phi"),
     "plan_clear_r": (0.5, "r", "planner: the path keeps max(r, largest object) + this from "
                      "obstacles (the corridor's half width when an obstacle is its wall)"),
+    "plan_hug_r": (0.2, "r", "planner: a leg bent to run next to an obstacle keeps max(r + "
+                   "eps, max(r, largest object) + this) from it: its face stands where the "
+                   "row's inner edge would, so objects riding it do not jam on the first "
+                   "guider past it (at plan_clear, 4 cm further out, they did)"),
     "plan_wall_r": (3.5, "r", "planner: keep this from the arena walls when possible (room "
                     "for a row and its followers), relaxed if no path exists"),
     "plan_grid_r": (0.5, "r", "planner: grid cell of a routed lane (planner.grid_route)"),
@@ -172,6 +176,7 @@ class Gains:
     lane_clear: float
     approach_lane: float
     plan_clear: float
+    plan_hug: float
     plan_wall: float
     plan_grid: float
     push_speed: float
@@ -252,6 +257,7 @@ def gains(config: AgentConfig) -> Gains:
         lane_clear=t["lane_clear_r"] * r,
         approach_lane=t["approach_lane_r"] * r,
         plan_clear=t["plan_clear_r"] * r,
+        plan_hug=t["plan_hug_r"] * r,
         plan_wall=t["plan_wall_r"] * r,
         plan_grid=t["plan_grid_r"] * r,
         push_speed=t["push_speed"] * v,

@@ -579,6 +579,11 @@ class LeaderController:
         # path: run next to it, so that it walls the corridor where it is sensed
         band = (g.r + 0.9 * g.s_max, 3 * g.r + g.eps)
         clear = big + g.plan_clear
+        # Beside it, the corridor as wide as between the rows (a guider's
+        # inner edge is r + eps from the path), give or take plan_hug: at
+        # plan_clear, 4 cm further out, an object riding the obstacle's face
+        # jammed on the first guider past it.
+        near = max(g.r + g.eps, big + g.plan_hug)
         # A goal that needs a sharp turn from the formation's heading: the
         # object chain, pushed straight on, jams against the row on the
         # outside of a bend of 50 deg (34 deg went through). The path first
@@ -588,7 +593,7 @@ class LeaderController:
         at, h = (x, y), th
         while True:
             path = planner.plan(smap, at, clear, g.plan_wall, clear, final_offset, band,
-                                2 * (2 * g.r + g.eps))
+                                2 * (2 * g.r + g.eps), near)
             if len(path) < 2 or len(lead) == _LEAD_MAX:
                 break
             turn = wrap(math.atan2(path[1][1] - path[0][1], path[1][0] - path[0][0]) - h)

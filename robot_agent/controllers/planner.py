@@ -11,6 +11,10 @@ Clearances (from ``robot_agent.params``):
 
 * from obstacles: ``max(r, largest object radius) + plan_clear``: the leader
   and the objects pass beside an obstacle that replaces a row;
+* from an obstacle a leg is bent to run next to (:func:`hug`):
+  ``max(r + eps, max(r, largest object radius) + plan_hug)`` (the leader's
+  ``_plan``), so that its face stands about where the row's inner edge
+  would (r + eps from the path) and the corridor keeps its width;
 * from the arena walls: ``plan_wall`` when a path exists with it (room for a
   row and its followers between the path and the wall), else the obstacle
   clearance.
@@ -243,12 +247,13 @@ def hug(smap: StaticMap, path: Sequence[Point], band: tuple[float, float], targe
 
 def plan(smap: StaticMap, start: Point, obstacle_clear: float, wall_clear: float,
          min_wall_clear: float, final_offset: float,
-         hug_band: tuple[float, float] | None = None, hug_lead: float = 0.5
-         ) -> tuple[Point, ...]:
+         hug_band: tuple[float, float] | None = None, hug_lead: float = 0.5,
+         hug_clear: float | None = None) -> tuple[Point, ...]:
     """Waypoints from ``start`` to the goal, then ``final_offset`` m beyond it.
 
-    ``hug_band``: see :func:`hug` (the path then runs ``obstacle_clear`` from
-    an obstacle whose nearest point lies within the band from it).
+    ``hug_band``: see :func:`hug` (the path then runs ``hug_clear``, by
+    default ``obstacle_clear``, from an obstacle whose nearest point lies
+    within the band from it).
 
     The final extension puts the leader where the chain of objects behind it
     is centred on the goal. Wall clearance ``wall_clear`` is tried first, then
@@ -268,8 +273,8 @@ def plan(smap: StaticMap, start: Point, obstacle_clear: float, wall_clear: float
     if path is None:
         path = [start, goal]
     elif hug_band is not None:
-        path = hug(smap, path, hug_band, obstacle_clear, hug_lead, obstacle_clear,
-                   min_wall_clear)
+        near = obstacle_clear if hug_clear is None else hug_clear
+        path = hug(smap, path, hug_band, near, hug_lead, near, min_wall_clear)
     # A bend that ends at the goal repeats it: drop repeated points, or the
     # last leg has no direction and the extension below is lost.
     pts = [path[0]]

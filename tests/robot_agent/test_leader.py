@@ -101,7 +101,36 @@ def test_a_goal_that_needs_a_sharp_turn_gets_a_path_that_turns_a_leg_at_a_time()
     assert s.path == planner.plan(MAP, (2.3, 1.0), big + g.plan_clear, g.plan_wall,
                                   big + g.plan_clear, s.path[-1][0] - 6.3,
                                   (g.r + 0.9 * g.s_max, 3 * g.r + g.eps),
-                                  2 * (2 * g.r + g.eps))
+                                  2 * (2 * g.r + g.eps), max(g.r + g.eps, big + g.plan_hug))
+
+
+def _centred_box(cx: float, cy: float, w: float, h: float) -> tuple[tuple[float, float], ...]:
+    """A w x h box centred on (cx, cy), counter-clockwise."""
+    return ((cx - w / 2, cy - h / 2), (cx + w / 2, cy - h / 2), (cx + w / 2, cy + h / 2),
+            (cx - w / 2, cy + h / 2))
+
+
+def test_beside_a_box_that_walls_the_corridor_the_path_keeps_the_rows_width() -> None:
+    # 0.6 x 0.45 m boxes on alternating sides, each 0.325 m from the axis:
+    # the path is bent to run next to each (planner.hug), and the box face
+    # stands where the row's inner edge would (r + eps from the path), no
+    # more than 2 cm further out. At 4 cm further out (0.5 r) the
+    # second object rode the second box's face and jammed on the first guider
+    # past it, 0.8 m short of the goal; at 2.5 cm a three-box layout did.
+    from robot_agent.controllers import planner
+    from robot_agent.params import gains as _gains
+    boxes = (_centred_box(3.4, 0.45, 0.6, 0.45), _centred_box(5.1, 1.55, 0.6, 0.45))
+    smap = StaticMap(size=(7.0, 2.0), obstacles=boxes, goal=(6.3, 1.0), goal_radius=0.4)
+    g = _gains(config(smap))
+    c = LeaderController()
+    s, _, _ = c.step(c.initial_state(config(smap)), packet(neighbours=HEADS), config(smap))
+    edge = g.r + g.eps
+    length = sum(math.dist(a, b) for a, b in zip(s.path, s.path[1:], strict=False))
+    for box in boxes:
+        near = min(planner.point_poly_distance(*planner.point_at(s.path, 0.005 * k)[:2], box)
+                   for k in range(int(length / 0.005) + 1))
+        assert edge <= near <= edge + 0.02, (box, near)  # 2 cm, not 4
+        assert near >= 0.14 + 1e-3  # the larger object passes it
 
 
 def test_E1L_both_sides_guarded_and_pusher_near_moves() -> None:
@@ -807,12 +836,6 @@ def test_a_lane_is_routed_round_the_guiders_when_no_fixed_route_reaches_the_slot
                 for j, (ex, ey) in est.items():
                     assert j == gid or math.hypot(qx - ex, qy - ey) >= body - tol, j
                 assert math.hypot(qx - x, qy - y) >= body - tol
-
-
-def _centred_box(cx: float, cy: float, w: float, h: float) -> tuple[tuple[float, float], ...]:
-    """A w x h box centred on (cx, cy), counter-clockwise."""
-    return ((cx - w / 2, cy - h / 2), (cx + w / 2, cy - h / 2), (cx + w / 2, cy + h / 2),
-            (cx - w / 2, cy + h / 2))
 
 
 def _three_boxes() -> StaticMap:
