@@ -316,7 +316,7 @@ def _behind(est: dict[str, Point], tail: str, gamma: float, off: float) -> Point
 
 def _lane_clear(smap: StaticMap, pts: Sequence[Point], need: float, step: float) -> bool:
     for i in range(len(pts) - 1):
-        if planner.segment_clearance(smap, pts[i], pts[i + 1], step) < need:
+        if not planner.segment_clear(smap, pts[i], pts[i + 1], step, need):
             return False
     return True
 
@@ -1674,8 +1674,8 @@ class LeaderController:
         for phi in cands:
             bx = sx - g.approach_lane * math.cos(phi)
             by = sy - g.approach_lane * math.sin(phi)
-            if smap is not None and planner.segment_clearance(
-                    smap, (bx, by), (sx, sy), 0.5 * g.r) < need:
+            if smap is not None and not planner.segment_clear(
+                    smap, (bx, by), (sx, sy), 0.5 * g.r, need):
                 continue
             lx, ly = vedf.to_local(px, py, sx, sy, phi)
             if lx < 0:

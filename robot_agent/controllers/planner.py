@@ -124,15 +124,53 @@ def clearance(smap: StaticMap, x: float, y: float, walls: bool = True) -> float:
     return best
 
 
-def segment_clearance(smap: StaticMap, p: Point, q: Point, step: float) -> float:
-    """Smallest :func:`clearance` along p-q, sampled every ``step`` m."""
+def _samples(p: Point, q: Point, step: float) -> tuple[list[Point], float]:
+    """The points of p-q every ``step`` m (ends included) and half its length."""
     L = math.hypot(q[0] - p[0], q[1] - p[1])
     n = max(1, int(math.ceil(L / step)))
-    best = math.inf
+    pts = []
     for i in range(n + 1):
         t = i / n
-        best = min(best, clearance(smap, p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])))
+        pts.append((p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])))
+    return pts, 0.5 * L
+
+
+def segment_clearance(smap: StaticMap, p: Point, q: Point, step: float) -> float:
+    """Smallest :func:`clearance` along p-q, sampled every ``step`` m.
+
+    A signed distance moves no faster than the point, so an obstacle at least
+    the best so far plus half the segment from its middle cannot lower the
+    minimum: it is skipped, and the result is the same to the bit."""
+    pts, half = _samples(p, q, step)
+    w, h = smap.size
+    best = math.inf
+    for x, y in pts:
+        best = min(best, x, y, w - x, h - y)
+    mx, my = 0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1])
+    for poly in smap.obstacles:
+        if point_poly_distance(mx, my, poly) - half >= best:
+            continue
+        for x, y in pts:
+            best = min(best, point_poly_distance(x, y, poly))
     return best
+
+
+def segment_clear(smap: StaticMap, p: Point, q: Point, step: float, need: float) -> bool:
+    """``segment_clearance(smap, p, q, step) >= need``, stopping at the first
+    sample that is nearer."""
+    pts, half = _samples(p, q, step)
+    w, h = smap.size
+    for x, y in pts:
+        if min(x, y, w - x, h - y) < need:
+            return False
+    mx, my = 0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1])
+    for poly in smap.obstacles:
+        if point_poly_distance(mx, my, poly) - half >= need:
+            continue
+        for x, y in pts:
+            if point_poly_distance(x, y, poly) < need:
+                return False
+    return True
 
 
 def _inside(pt: Point, lo: Point, hi: Point, polys: Sequence[Poly]) -> bool:
