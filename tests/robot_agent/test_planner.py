@@ -155,3 +155,29 @@ def test_a_grid_route_keeps_out_of_discs() -> None:
     near = ((0.42, 0.45, 0.21),)
     assert planner.grid_route(m, start, goal, near, 0.15, 0.1, 0.0, 0.05) is None
     assert planner.grid_route(m, start, goal, near, 0.15, 0.1, 0.15, 0.05) is not None
+
+
+def test_segment_clearance_is_the_least_sampled_clearance_to_the_bit() -> None:
+    # segment_clearance skips obstacles that cannot lower its minimum, and
+    # segment_clear stops early: both must agree exactly with sampling every
+    # point against every obstacle and wall.
+    import random
+
+    rng = random.Random(7)
+    for k in range(3000):
+        obs = []
+        for _ in range(rng.randint(0, 4)):
+            cx, cy = rng.uniform(0.0, 7.0), rng.uniform(0.0, 2.0)
+            w, h = rng.uniform(0.05, 1.0), rng.uniform(0.05, 0.8)
+            obs.append(((cx - w / 2, cy - h / 2), (cx + w / 2, cy - h / 2),
+                        (cx + w / 2, cy + h / 2), (cx - w / 2, cy + h / 2)))
+        m = StaticMap((7.0, 2.0), tuple(obs), (6.3, 1.0), 0.4)
+        p = (rng.uniform(-0.2, 7.2), rng.uniform(-0.2, 2.2))
+        q = (p[0] + rng.uniform(-2.0, 2.0), p[1] + rng.uniform(-1.0, 1.0))
+        step = rng.choice([0.0175, 0.025, 0.05, 0.1])
+        n = max(1, math.ceil(math.hypot(q[0] - p[0], q[1] - p[1]) / step))
+        want = min(planner.clearance(m, p[0] + i / n * (q[0] - p[0]),
+                                     p[1] + i / n * (q[1] - p[1])) for i in range(n + 1))
+        assert planner.segment_clearance(m, p, q, step) == want
+        need = want if k % 3 == 0 else rng.uniform(-0.1, 0.4)
+        assert planner.segment_clear(m, p, q, step, need) == (want >= need)
