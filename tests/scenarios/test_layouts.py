@@ -20,6 +20,7 @@ LAYOUTS = Path(__file__).parent / "layouts"
 # run started last would leave the other cores idle while it finishes.
 NAMES = [
     "alternating-three",
+    "alternating-three-small",
     "alternating",
     "box-left",
     "slanted",
@@ -34,6 +35,7 @@ NAMES = [
     "slanted-bar",
     "turn-sharp",
     "alternating-small",
+    "alternating-shift",
 ]
 
 
