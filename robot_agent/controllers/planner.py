@@ -291,7 +291,8 @@ def plan(smap: StaticMap, start: Point, obstacle_clear: float, wall_clear: float
 
     ``hug_band``: see :func:`hug` (the path then runs ``hug_clear``, by
     default ``obstacle_clear``, from an obstacle whose nearest point lies
-    within the band from it).
+    within the band from it, and a bent leg keeps ``hug_clear`` from every
+    other obstacle too).
 
     The final extension puts the leader where the chain of objects behind it
     is centred on the goal. Wall clearance ``wall_clear`` is tried first, then

@@ -28,8 +28,10 @@ the object ahead dead ahead, but never head more than 0.35 rad off the
 leader, so the chain is pushed towards the leader and the corridor's rows
 keep it straight. (The textbook push-towards-a-goal law, b_o + K (b_o - b_L),
 slides the pusher round behind the object instead. Tried with K = 1 on
-three runs that already failed, it left the objects further out: 2.7 and
-4.8 m from the goal instead of 0.8 and 1.4 m, and 0.73 m instead of 0.10 m.)
+three runs that failed at the time (two alternating-box layouts before
+``plan_hug``, and the e-puck experiment with G4 killed at 60 s), it left
+the farther object 3.0, 5.1 and 0.76 m from the goal instead of 0.79,
+1.42 and 0.10 m.)
 When the leader is beyond range-and-bearing reach (a chain of three
 objects is nearly as long as the reach) the pusher keeps the object ahead
 dead ahead instead (at the start it drives up to the objects that way).
