@@ -433,15 +433,19 @@ def state_handles(states: Sequence[str]) -> list[Any]:
 
 
 def role_handles(record: Record, *, lines: bool = False) -> list[Any]:
-    """One handle per role present (and per guider row), plus objects."""
+    """One handle per role present (and per guider row), plus objects.
+
+    A guider's row is the one the scenario starts it in: guiders change rows
+    as they cycle round (a stranded row's guiders join the other row), so
+    late in a run one physical row holds both colours."""
     rows = record.geometry.rows
     seen: dict[str, tuple[float, float, float]] = {}
     for rid, role in zip(record.robot_ids, record.roles, strict=False):
         name = role
         if role == "guider" and rows:
-            name = f"guider, row {rows.get(rid, 1)}"
+            name = f"guider, row {rows.get(rid, 1)} at start"
         seen.setdefault(name, robot_colour(role, rows.get(rid, 0)))
-    order = ("leader", "pusher", "guider", "guider, row 1", "guider, row 2")
+    order = ("leader", "pusher", "guider", "guider, row 1 at start", "guider, row 2 at start")
     items = sorted(
         seen.items(), key=lambda kv: (order.index(kv[0]) if kv[0] in order else 9, kv[0])
     )
