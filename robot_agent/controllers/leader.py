@@ -980,20 +980,29 @@ class LeaderController:
                     g: Gains) -> float:
         """How far along gamma from ``push`` an obstacle on the map walls the
         pusher's side k (0: right): the gap between the pusher's side and it
-        is narrower than any object and than a guider, from where the pusher
-        stands or from up to one slot ahead of it (the objects it pushes are
-        beside the obstacle already: before a triangle's apex the pusher's
-        side had 0.22 m, too narrow for a guider's lane and beyond its rays,
-        and the wall began 0.1 m on); 0 if it is not walled there."""
+        is narrower than any object and than a guider, or the point a slot
+        out (2r + eps, where a guider would stand) keeps less than r +
+        ``lane_clear`` from it, as the leader's own slot test has it (no
+        guider fits there: a box 0.35 m off the path, beyond the pusher's
+        rays, left the pusher waiting beside it for ever); from where the
+        pusher stands or from up to one slot ahead of it (the objects it
+        pushes are beside the obstacle already: before a triangle's apex the
+        pusher's side had 0.22 m, too narrow for a guider's lane and beyond
+        its rays, and the wall began 0.1 m on); 0 if it is not walled there."""
         sk = _row_sign(k + 1)
         gap = min([2 * g.r, *(2 * o for o in config.object_radii)])
         step = 0.5 * g.r
         ux, uy = math.cos(gamma), math.sin(gamma)
         nx, ny = sk * -uy, sk * ux
 
+        slot = 2 * g.r + g.eps
+
         def walled(d: float) -> bool:
             px, py = push[0] + d * ux + g.r * nx, push[1] + d * uy + g.r * ny
-            return planner.clearance(smap, px, py) < gap
+            if planner.clearance(smap, px, py) < gap:
+                return True
+            sx, sy = push[0] + d * ux + slot * nx, push[1] + d * uy + slot * ny
+            return planner.clearance(smap, sx, sy) < g.r + g.lane_clear
 
         d = 0.0
         while not walled(d):

@@ -731,6 +731,25 @@ def test_a_slope_whose_apex_comes_just_ahead_walls_the_pusher_too() -> None:
     assert LeaderController._walled_run(tri, (3.249, 0.955), gamma, 1, cfg, g) == 0.0
 
 
+def test_a_box_where_no_guider_fits_beside_the_pusher_walls_it() -> None:
+    # 0.5 x 0.5 m boxes, the second one's face 0.35 m off the path (y 1.35).
+    # The pusher stands at (4.9, 1.04) with its left free: 0.21 m between
+    # its side and the box (more than 2r), beyond its rays; no guider fits a slot
+    # out (0.06 m to the box, under r + lane_clear), so nobody was sent and
+    # it waited there for ever. The box walls that side.
+    from robot_agent.params import gains as _gains
+    boxes = (_centred_box(3.5, 0.4, 0.5, 0.5), _centred_box(5.2, 1.6, 0.5, 0.5))
+    smap = StaticMap(size=(7.0, 2.0), obstacles=boxes, goal=(6.3, 1.0), goal_radius=0.4)
+    cfg = config(smap)
+    g = _gains(cfg)
+    run = LeaderController._walled_run(smap, (4.9, 1.04), 0.0, 1, cfg, g)
+    assert 0.55 < run < 0.75  # to the box's end (x 5.45) and a little beyond
+    # the same box 0.15 m further out leaves a slot with room: not walled
+    far = StaticMap(size=(7.0, 2.0), obstacles=(boxes[0], _centred_box(5.2, 1.75, 0.5, 0.5)),
+                    goal=(6.3, 1.0), goal_radius=0.4)
+    assert LeaderController._walled_run(far, (4.9, 1.04), 0.0, 1, config(far), g) == 0.0
+
+
 #: ``alternating`` at 222 s: the pusher beside the second box's start, the left
 #: row stranded behind it and the right row ahead, the first box far behind.
 GATHER_ROWS = (("G11", "G12", "G13", "G14", "G1"),
