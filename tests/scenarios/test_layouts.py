@@ -36,6 +36,7 @@ NAMES = [
     "turn-sharp",
     "alternating-small",
     "alternating-shift",
+    "alternating-square",
 ]
 
 
