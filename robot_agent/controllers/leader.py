@@ -314,6 +314,13 @@ def _behind(est: dict[str, Point], tail: str, gamma: float, off: float) -> Point
     return (tx - off * math.cos(gamma), ty - off * math.sin(gamma))
 
 
+def _no_guider_fits(smap: StaticMap, p: Point, g: Gains) -> bool:
+    """The map leaves a guider standing at ``p`` less than ``lane_clear``
+    (clearance below r + lane_clear): the leader's test for a slot that is
+    the obstacle's, and for a pusher's side an obstacle walls."""
+    return planner.clearance(smap, p[0], p[1]) < g.r + g.lane_clear
+
+
 def _lane_clear(smap: StaticMap, pts: Sequence[Point], need: float, step: float) -> bool:
     for i in range(len(pts) - 1):
         if not planner.segment_clear(smap, pts[i], pts[i + 1], step, need):
@@ -734,9 +741,8 @@ class LeaderController:
             # that side even where it lies beyond the side rays' reach.
             gl, ol = list(guard), list(obst)
             for k in (0, 1):
-                sx, sy = slot_map(x, y, gamma, k + 1, 2 * g.r + g.eps)
-                c = planner.clearance(config.static_map, sx, sy)
-                if c < g.r + g.lane_clear:
+                if _no_guider_fits(config.static_map,
+                                   slot_map(x, y, gamma, k + 1, 2 * g.r + g.eps), g):
                     gl[k] = ol[k] = True
                 elif not gl[k]:
                     first_pick[k] = self._pick(rows, est, k + 1, x, y, gamma,
@@ -994,15 +1000,14 @@ class LeaderController:
         step = 0.5 * g.r
         ux, uy = math.cos(gamma), math.sin(gamma)
         nx, ny = sk * -uy, sk * ux
-
         slot = 2 * g.r + g.eps
 
         def walled(d: float) -> bool:
             px, py = push[0] + d * ux + g.r * nx, push[1] + d * uy + g.r * ny
             if planner.clearance(smap, px, py) < gap:
                 return True
-            sx, sy = push[0] + d * ux + slot * nx, push[1] + d * uy + slot * ny
-            return planner.clearance(smap, sx, sy) < g.r + g.lane_clear
+            return _no_guider_fits(smap, (push[0] + d * ux + slot * nx,
+                                          push[1] + d * uy + slot * ny), g)
 
         d = 0.0
         while not walled(d):
