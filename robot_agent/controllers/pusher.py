@@ -33,8 +33,13 @@ three runs that failed at the time (two alternating-box layouts before
 the farther object 3.0, 5.1 and 0.76 m from the goal instead of 0.79,
 1.42 and 0.10 m.)
 When the leader is beyond range-and-bearing reach (a chain of three
-objects is nearly as long as the reach) the pusher keeps the object ahead
-dead ahead instead (at the start it drives up to the objects that way).
+objects is nearly as long as the reach, and longer once it buckles) the
+same law holds with the compass direction in which the pusher last saw the
+leader in place of its bearing. (Keeping the nearest object dead ahead
+instead, it turned 62 deg off the corridor onto the rear object of a
+buckled chain, drove it into a guider of the row and stood there pushing
+for good.) Before it has ever seen the leader (the start: it drives up to
+the objects) it keeps the object ahead dead ahead.
 
 Wall orders (not in the paper): where the path runs 0.15 m or so from an
 obstacle, the pusher's side rays may just miss it (s_max = 0.15 m from the
@@ -83,6 +88,9 @@ class PusherState:
     """Flank bits of that order: sides an obstacle walls, by the leader's map."""
     wall_run: float = 0.0
     """How much further (odometry, m) those sides stay walled."""
+    lead_dir: float | None = None
+    """Map-frame (compass) direction to the leader when last in range-and-bearing
+    reach; None before the first sighting."""
 
 
 _SEC: dict[tuple[float, ...], tuple[tuple[int, ...], tuple[int, ...]]] = {}
@@ -185,7 +193,8 @@ class PusherController:
         own: radio.Entry = (radio.PUSHER, radio.CODES[mode], bits, wall_n, 0)
         table = radio.merge_gossip(state.gossip, percept.inbox, own, g.dead_ticks)
         out = (radio.gossip_payload(table, g.dead_ticks), *relay)
-        new = PusherState(mode, ticks, table, relayed, wall_n, wall, wall_run)
+        lead_dir = state.lead_dir if lead is None else wrap(percept.heading + lead.bearing)
+        new = PusherState(mode, ticks, table, relayed, wall_n, wall, wall_run, lead_dir)
         if mode == STOP_S:
             return new, Command(0.0, 0.0), out
         w = clamp(g.push_center_gain * (sl - sr), -g.push_center_max, g.push_center_max)
@@ -199,9 +208,15 @@ class PusherController:
             w += g.push_leader_gain * wrap(want)
             if abs(lead.bearing) > 0.5 * math.pi:
                 v = 0.0  # facing away from the leader: turn in place first
-        elif obj is not None:
+        elif lead_dir is not None:
             # the leader beyond range-and-bearing reach (a long object chain):
-            # keep the object dead ahead
+            # push towards where it was last seen (compass)
+            want = wrap(lead_dir - percept.heading)
+            if obj is not None:
+                want += clamp(g.push_align_gain * wrap(obj - want), -0.35, 0.35)
+            w += g.push_leader_gain * wrap(want)
+        elif obj is not None:
+            # never seen the leader yet (at the start): keep the object dead ahead
             w += g.push_leader_gain * wrap(obj)
         w = clamp(w, -0.5 * g.w_max, 0.5 * g.w_max)
         if lead is not None:

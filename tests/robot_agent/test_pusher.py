@@ -127,3 +127,28 @@ def test_a_wall_order_walls_a_side_for_its_run_of_the_pusher_s_own_travel() -> N
     other = Message("G3", {**radio.wall_order(8, FLANK_LEFT, 1.0), "to": "G4"})
     s, _, out = c.step(s, replace(packet(ring(am90=0.05), [FAR_LEADER]), inbox=(other,)), CFG)
     assert s.mode == STOP_S and out[1]["to"] == "G4" and out[1]["hop"] == 1
+
+
+def test_beyond_the_leader_s_reach_it_pushes_towards_where_it_last_saw_it() -> None:
+    # A chain of three objects, buckled, is longer than range-and-bearing
+    # reach. Keeping the nearest object dead ahead, the pusher had turned
+    # 62 deg off the corridor onto the rear object, drove it into a guider of
+    # the row and stood there pushing for good (v 0.1 m/s commanded, 0
+    # measured). It now holds the compass direction in which it last saw the
+    # leader, the object within 0.35 rad of it as when the leader is in view.
+    c = PusherController()
+    both = ring(a90=0.05, am90=0.05)
+    s, _, _ = c.step(c.initial_state(CFG), packet(both), CFG)
+    assert s.lead_dir is None  # never seen: nothing remembered
+    lead = Neighbour("L", 0.98, math.radians(-20))
+    s, _, _ = c.step(s, replace(packet(both, [lead]), heading=0.5), CFG)
+    assert s.lead_dir is not None and math.isclose(s.lead_dir, 0.5 - math.radians(20))
+    # out of reach, turned 1.0 rad clockwise of it, the object dead ahead
+    obj = ring(a90=0.05, am90=0.05, a0=0.01)
+    s2, cmd, _ = c.step(s, replace(packet(obj), heading=s.lead_dir - 1.0), CFG)
+    assert s2.mode == PUSHING and cmd.v > 0
+    assert cmd.omega > 0.3  # back towards the leader's direction
+    assert s2.lead_dir == s.lead_dir  # kept while the leader is out of reach
+    # before the first sighting it keeps the object dead ahead (the start)
+    _, cmd0, _ = c.step(c.initial_state(CFG), replace(packet(obj), heading=-1.0), CFG)
+    assert abs(cmd0.omega) < 1e-9
