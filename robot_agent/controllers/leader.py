@@ -1631,10 +1631,18 @@ class LeaderController:
         # the left row stranded behind the second; its last guider past that
         # box stood by the pusher, was sent on to the head, and the pusher
         # stood for good, the next guider 0.504 m off (push_flank 0.5 m).
+        # Nor one standing a slot or more ahead of the pusher, beside the
+        # objects: it walls them there (three objects, boxes on alternating
+        # sides: the first guider past the second box was sent on, the row's
+        # side opened for 0.45 m between the box's end and the head, and the
+        # middle object squeezed out into it).
         sole = self._sole_flank(rows[row - 1], est, push, x, y, gamma, row, smap, g) \
             if push is not None and len(mine) > 2 else None
+        along = _frame(x, y, gamma)[0]
+        beside = {i for i in mine if push is not None and i in est
+                  and along(est[i]) - along(push) >= off}
         for gid in reversed(mine[1:-1]):
-            if gid != sole:
+            if gid != sole and gid not in beside:
                 out.append((gid, own_style))
         if mine:
             out.append((mine[-1], own_style))

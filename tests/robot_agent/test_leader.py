@@ -901,6 +901,39 @@ def test_the_pusher_s_only_flank_is_no_stand_in_for_a_stranded_tail() -> None:
     assert c._sole_flank(rows[1], est, (4.6, 1.0), 5.3, 1.0, 0.0, 2, smap, g) is None
 
 
+def test_a_stranded_row_s_guider_beside_the_objects_is_not_sent_to_the_head() -> None:
+    # Three objects (r 0.14, 0.12, 0.10), 0.8 x 0.6 m boxes at x 3.0 right
+    # and x 5.0 left, 275 s into the run: the left row (row 2) is stranded
+    # behind the second box but for its head G1 and G3, which stands past the
+    # box's end, 0.7 m ahead of the pusher, beside the objects. G3 was the
+    # rearmost of the row with a lane and was sent to the head; the left wall
+    # then opened for 0.45 m between the box's end and G1, the middle object
+    # squeezed out into it and the team stood for good, 0.31 / 0.46 / 0.60 m
+    # short.
+    from robot_agent.params import gains as _gains
+
+    boxes = (_centred_box(3.0, 0.45, 0.8, 0.6), _centred_box(5.0, 1.55, 0.8, 0.6))
+    smap = StaticMap(size=(7.0, 2.0), obstacles=boxes, goal=(6.2, 1.0), goal_radius=0.45)
+    cfg = replace(config(smap), object_radii=(0.14, 0.12, 0.10))
+    g = _gains(cfg)
+    rows = (("G2", "G8", "G11", "G9", "G13"),
+            ("G1", "G3", "G10", "G4", "G12", "G5", "G6", "G7", "G14"))
+    est = {"G1": (5.91, 1.26), "G10": (4.19, 1.27), "G11": (5.27, 0.84), "G12": (3.62, 1.21),
+           "G13": (4.27, 0.78), "G14": (2.56, 1.2), "G2": (5.82, 0.77), "G3": (5.62, 1.3),
+           "G4": (3.92, 1.24), "G5": (3.36, 1.17), "G6": (3.09, 1.16), "G7": (2.83, 1.17),
+           "G8": (5.53, 0.81), "G9": (4.74, 0.83)}
+    push, x, y = (4.92, 1.04), 6.21, 1.0
+    c = LeaderController()
+    cands = [i for i, _ in c._candidates(rows, est, 2, x, y, 0.0, smap, g, set(), push)]
+    assert "G3" not in cands
+    pick = c._pick(rows, est, 2, x, y, 0.0, smap, g, set(), None, push, None, frozenset(),
+                   False)
+    assert pick is None or pick[0] != "G3"
+    # with the pusher beside it (past the box), G3 is the row's tail as in the paper
+    cands = [i for i, _ in c._candidates(rows, est, 2, x, y, 0.0, smap, g, set(), (5.5, 1.04))]
+    assert "G3" in cands
+
+
 def test_a_crossing_round_the_back_keeps_clear_of_the_other_row_s_tail_where_the_path_bends(
 ) -> None:
     # 0.6 x 0.45 m boxes on alternating sides (right at x 3.4, left at 5.1),
