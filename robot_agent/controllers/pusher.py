@@ -126,6 +126,15 @@ def _object_bearing(ranges: Sequence[float], angles: Sequence[float], s_max: flo
     return num / den if den > 0 else wrap(angles[best_i])
 
 
+def _towards(lead: float, obj: float | None, g: Gains) -> float:
+    """The push heading (robot frame) for the leader's bearing ``lead``: the
+    object ahead (bearing ``obj``) kept between the pusher and the leader,
+    b_L + clip(K (b_o - b_L), +-0.35 rad)."""
+    if obj is None:
+        return lead
+    return lead + clamp(g.push_align_gain * wrap(obj - lead), -0.35, 0.35)
+
+
 def chain_length(config: AgentConfig) -> float:
     """Leader-to-pusher centre distance with the objects packed between them
     (eq. (1)): ``Gains.chain``."""
@@ -201,20 +210,13 @@ class PusherController:
         obj = _object_bearing(percept.ranges, config.robot.sensor_angles, g.s_max)
         v = g.push_speed
         if lead is not None:
-            want = lead.bearing
-            if obj is not None:
-                # push towards the leader: get the object between us and it
-                want += clamp(g.push_align_gain * wrap(obj - lead.bearing), -0.35, 0.35)
-            w += g.push_leader_gain * wrap(want)
+            w += g.push_leader_gain * wrap(_towards(lead.bearing, obj, g))
             if abs(lead.bearing) > 0.5 * math.pi:
                 v = 0.0  # facing away from the leader: turn in place first
         elif lead_dir is not None:
             # the leader beyond range-and-bearing reach (a long object chain):
-            # push towards where it was last seen (compass)
-            want = wrap(lead_dir - percept.heading)
-            if obj is not None:
-                want += clamp(g.push_align_gain * wrap(obj - want), -0.35, 0.35)
-            w += g.push_leader_gain * wrap(want)
+            # towards where it was last seen (compass)
+            w += g.push_leader_gain * wrap(_towards(wrap(lead_dir - percept.heading), obj, g))
         elif obj is not None:
             # never seen the leader yet (at the start): keep the object dead ahead
             w += g.push_leader_gain * wrap(obj)
