@@ -56,6 +56,8 @@ DEFAULTS: dict[str, tuple[float, str, str]] = {
     "lane_contact": (3.0, "rad per s_max", "choice: bend of the lane heading per unit of "
                      "(side - s_desired)/s_max (Alg. 1's contact law)"),
     "lane_turn_gain": (3.0, "1/s", "choice: heading P gain of the lane follower"),
+    "lane_stall": (20.0, "s", "choice: a follower that has come no nearer its waypoint for "
+                   "this long squeezes: no margin beyond r, no contact bend"),
     # --- guider, lining-up (Alg. 2, eqs. (3)-(7)) ---------------------------------
     "line_speed": (0.9, "max_speed", "choice: cruise speed along the dipole field line"),
     "line_slow_dist_r": (1.5, "r", "choice: below this distance to the reference point the "
@@ -153,6 +155,7 @@ class Gains:
     lane_margin: float
     lane_contact: float
     lane_turn_gain: float
+    lane_stall_ticks: int
     line_speed: float
     line_slow_dist: float
     line_c: float
@@ -233,6 +236,7 @@ def gains(config: AgentConfig) -> Gains:
         lane_margin=t["lane_margin_r"] * r,
         lane_contact=t["lane_contact"],
         lane_turn_gain=t["lane_turn_gain"],
+        lane_stall_ticks=max(1, int(round(t["lane_stall"] / config.dt))),
         line_speed=t["line_speed"] * v,
         line_slow_dist=t["line_slow_dist_r"] * r,
         line_c=t["line_c"],

@@ -39,6 +39,14 @@ obstacles or walls (Alg. 1: "along the robot formation or surrounding
 obstacles"). s_desired is chosen so that the follower cannot enter the
 corridor between the rows (2 (r + s_desired) > corridor width).
 
+With a lane in the order (the leader's route, as odometry offsets) the
+follower steers along it instead (:func:`follow_lane`). One that has come
+no nearer its waypoint for ``lane_stall`` (20 s) squeezes: a heading is
+free with no margin beyond its body, and the contact law stops bending it.
+(A routed lane ran between two standing guiders 0.26 m apart, body to
+body; wanting r + ``lane_margin`` beside each, the follower turned in place
+there for the last 440 s of the run, and the leader waited for it.)
+
 Lining-up (Alg. 2): the field of eq. (3) around p_k^L, rotated by phi;
 the guider steers along +f (``vedf.approach_heading``), which brings it into
 p_k^L heading phi, with the bang-bang tracker of eqs. (4)-(7) on a virtual
@@ -127,6 +135,10 @@ class GuiderState:
     """Lining up at a fixed point (odometry offsets) instead of at a moving
     robot's reading: a rear fill stands where the pusher was when it arrived,
     not chase it along an obstacle."""
+    near: float = math.inf
+    """Following a lane: the nearest it has come to its current waypoint, m."""
+    stall: int = 0
+    """Ticks since it last came 1 cm nearer its current waypoint."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -309,8 +321,8 @@ def _taken(ex: float, ey: float, heading: float, nbrs: Sequence[Neighbour],
 
 def follow_lane(ranges: Sequence[float], angles: Sequence[float], sigma: int, g: Gains,
                 lane: Sequence[tuple[float, float]], wp: int, dx: float, dy: float,
-                heading: float, nbrs: Sequence[Neighbour] = (), omega: float = 0.0
-                ) -> tuple[Command, int]:
+                heading: float, nbrs: Sequence[Neighbour] = (), omega: float = 0.0,
+                squeeze: bool = False) -> tuple[Command, int]:
     """Following in contact along the lane the leader gave (see the module docstring).
 
     (dx, dy): odometry displacement since the order; ``lane`` waypoints are
@@ -318,7 +330,9 @@ def follow_lane(ranges: Sequence[float], angles: Sequence[float], sigma: int, g:
     within ``lane_tol`` or past it), bends the heading with Alg. 1's contact
     law on the boundary side (``sigma``), and takes the free direction
     nearest that heading when something stands in the way. Holds still at
-    the lane's end (the leader's lining-up order comes from there). Returns
+    the lane's end (the leader's lining-up order comes from there). With
+    ``squeeze`` (stalled: see ``GuiderState.stall``) a heading is free with
+    no margin beyond the body and the contact law does not bend it. Returns
     the command and the waypoint index."""
     sec = _sectors(angles)
     n = len(lane)
@@ -345,20 +359,21 @@ def follow_lane(ranges: Sequence[float], angles: Sequence[float], sigma: int, g:
         side = min(min_over(ring, sec.side_l, hz), 0.8 * min_over(ring, sec.diag_l, hz))
     else:
         side = min(min_over(ring, sec.side_r, hz), 0.8 * min_over(ring, sec.diag_r, hz))
-    if side < g.s_max:
+    margin = 0.0 if squeeze else g.lane_margin
+    if side < g.s_max and not squeeze:
         # Alg. 1's contact law as a bend of the lane heading: away when nearer
         # than s_desired, towards (gently) when beyond it
         want = wrap(want + sigma * clamp(g.lane_contact * (side - g.s_desired) / g.s_max,
                                          -0.8, 0.25))
     look = min(dist, g.lane_look)
     pick = None
-    if _free(ring, sec, want, g.r, g.lane_margin, look):
+    if _free(ring, sec, want, g.r, margin, look):
         pick = want
     else:
         step = math.radians(10.0)
         for j in range(1, 13):
             for a in (want - sigma * j * step, want + sigma * j * step):
-                if _free(ring, sec, a, g.r, g.lane_margin, look):
+                if _free(ring, sec, a, g.r, margin, look):
                     pick = a
                     break
             if pick is not None:
@@ -449,7 +464,7 @@ class GuiderController:
                             gamma=float(o["gamma"]), phi=float(o["phi"]), order_n=n, ticks=0,
                             lost=-1 if lane else ALIGN, lane=lane, wp=0, dx=0.0, dy=0.0,
                             ref=ref, auto=bool(o.get("auto")) and bool(lane), goal=goal,
-                            fix=None)
+                            fix=None, near=math.inf, stall=0)
             elif cmd == "line":
                 s = replace(s, mode=LINE, target_row=int(o["row"]), gamma=float(o["gamma"]),
                             phi=float(o["phi"]), order_n=n, ticks=0,
@@ -516,9 +531,15 @@ class GuiderController:
             cmd_out = Command(0.0, clamp(3.0 * err, -g.fic_turn_rate, g.fic_turn_rate))
         elif s.mode == FIC and s.lane:
             cmd_out, wp = follow_lane(percept.ranges, angles, s.style, g, s.lane, s.wp, s.dx,
-                                      s.dy, percept.heading, percept.neighbours, percept.omega)
+                                      s.dy, percept.heading, percept.neighbours, percept.omega,
+                                      s.stall >= g.lane_stall_ticks)
+            d = math.hypot(s.lane[wp][0] - s.dx, s.lane[wp][1] - s.dy)
             if wp != s.wp:
-                s = replace(s, wp=wp)
+                s = replace(s, wp=wp, near=d, stall=0)
+            elif d < s.near - 0.01:
+                s = replace(s, near=d, stall=0)
+            else:
+                s = replace(s, stall=s.stall + 1)
         elif s.mode == FIC:
             cmd_out = follow_in_contact(percept.ranges, angles, s.style, g, s.lost, config.dt,
                                            percept.neighbours)

@@ -284,3 +284,52 @@ def test_rear_fill_prefers_the_leaders_map_checked_estimate() -> None:
     s, _, _ = c.step(s, packet(1, neighbours=[Neighbour("P", 0.4, math.radians(-40))]),
                      config())
     assert s.mode == LINE and s.fix == (-0.2, 0.25)
+
+
+def _gap() -> tuple[Neighbour, Neighbour]:
+    """Two guiders 0.25 m ahead, 0.46 m apart (0.26 m between their bodies),
+    one on each side of the follower's way."""
+    b, d = math.atan2(0.23, 0.25), math.hypot(0.23, 0.25)
+    return Neighbour("G1", d, b), Neighbour("G3", d, -b)
+
+
+def test_a_stalled_lane_follower_squeezes_through_a_gap_its_margin_closes() -> None:
+    """Three boxes 2 m apart in a 10 m arena: a routed lane ran between two
+    standing guiders 0.26 m apart (body to body). The follower's free-heading
+    test wants r + lane_margin beside each body, so it turned in place there
+    from 563 s to the end of the run at 1000 s, and the leader waited for it."""
+    from robot_agent.controllers.guider import follow_lane
+
+    g = gains(config())
+    free = (PARAMS.sensing_range,) * len(PARAMS.sensor_angles)
+    lane = ((0.6, 0.0),)
+    for sigma in (1, -1):
+        cmd, _ = follow_lane(free, PARAMS.sensor_angles, sigma, g, lane, 0, 0.0, 0.0, 0.0,
+                             _gap())
+        assert cmd.v < 0.01 and abs(cmd.omega) > 1.0  # blocked: it turns in place
+        cmd, _ = follow_lane(free, PARAMS.sensor_angles, sigma, g, lane, 0, 0.0, 0.0, 0.0,
+                             _gap(), squeeze=True)
+        assert cmd.v > 0.2 and cmd.omega == 0.0  # straight through
+
+
+def test_the_lane_follower_squeezes_after_lane_stall_without_coming_nearer() -> None:
+    from robot_agent.controllers.guider import follow_lane
+
+    c = GuiderController()
+    cfg = config()
+    g = gains(cfg)
+    lane = ((0.6, 0.0),)
+    s = replace(c.initial_state(cfg), mode=FIC, lane=lane, lost=0, near=0.6,
+                stall=g.lane_stall_ticks - 2)
+    pk = packet(neighbours=_gap())
+    s, cmd, _ = c.step(s, pk, cfg)
+    assert s.stall == g.lane_stall_ticks - 1 and cmd.v < 0.01  # still blocked, counting
+    s, cmd, _ = c.step(s, pk, cfg)
+    assert s.stall == g.lane_stall_ticks
+    s, cmd, _ = c.step(s, pk, cfg)
+    squeezed, _ = follow_lane(pk.ranges, PARAMS.sensor_angles, s.style, g, lane, 0, 0.0, 0.0,
+                              0.0, pk.neighbours, 0.0, squeeze=True)
+    assert cmd == squeezed and cmd.v > 0.2
+    # coming 1 cm nearer the waypoint resets the count
+    s2, _, _ = c.step(replace(s, near=0.62), pk, cfg)
+    assert s2.stall == 0 and s2.near == 0.6
