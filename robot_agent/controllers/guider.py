@@ -41,8 +41,9 @@ corridor between the rows (2 (r + s_desired) > corridor width).
 
 With a lane in the order (the leader's route, as odometry offsets) the
 follower steers along it instead (:func:`follow_lane`). One that has come
-no nearer its waypoint for ``lane_stall`` (20 s) squeezes: a heading is
-free with no margin beyond its body, and the contact law stops bending it.
+no nearer its waypoint for ``lane_stall`` (20 s) squeezes until it has
+passed that waypoint: a heading is free with no margin beyond its body,
+and the contact law stops bending it.
 (A routed lane ran between two standing guiders 0.26 m apart, body to
 body; wanting r + ``lane_margin`` beside each, the follower turned in place
 there for the last 440 s of the run, and the leader waited for it.)
@@ -138,7 +139,8 @@ class GuiderState:
     near: float = math.inf
     """Following a lane: the nearest it has come to its current waypoint, m."""
     stall: int = 0
-    """Ticks since it last came 1 cm nearer its current waypoint."""
+    """Ticks since it last came 1 cm nearer its current waypoint; once at
+    ``lane_stall`` it squeezes until the waypoint is passed."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -536,6 +538,8 @@ class GuiderController:
             d = math.hypot(s.lane[wp][0] - s.dx, s.lane[wp][1] - s.dy)
             if wp != s.wp:
                 s = replace(s, wp=wp, near=d, stall=0)
+            elif s.stall >= g.lane_stall_ticks:
+                pass  # squeezing, until the next waypoint
             elif d < s.near - 0.01:
                 s = replace(s, near=d, stall=0)
             else:

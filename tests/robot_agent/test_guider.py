@@ -330,6 +330,11 @@ def test_the_lane_follower_squeezes_after_lane_stall_without_coming_nearer() -> 
     squeezed, _ = follow_lane(pk.ranges, PARAMS.sensor_angles, s.style, g, lane, 0, 0.0, 0.0,
                               0.0, pk.neighbours, 0.0, squeeze=True)
     assert cmd == squeezed and cmd.v > 0.2
-    # coming 1 cm nearer the waypoint resets the count
+    # it squeezes on, coming nearer, until it passes the waypoint
     s2, _, _ = c.step(replace(s, near=0.62), pk, cfg)
-    assert s2.stall == 0 and s2.near == 0.6
+    assert s2.stall == g.lane_stall_ticks
+    s2, _, _ = c.step(replace(s, lane=((0.0, 0.0), (0.6, 0.0)), wp=0), pk, cfg)
+    assert s2.wp == 1 and s2.stall == 0 and s2.near == 0.6
+    # before that, coming 1 cm nearer the waypoint resets the count
+    s3, _, _ = c.step(replace(s, stall=5, near=0.62), pk, cfg)
+    assert s3.stall == 0 and s3.near == 0.6
