@@ -1639,10 +1639,9 @@ class LeaderController:
         sole = self._sole_flank(rows[row - 1], est, push, x, y, gamma, row, smap, g) \
             if push is not None and len(mine) > 2 else None
         along = _frame(x, y, gamma)[0]
-        beside = {i for i in mine if push is not None and i in est
-                  and along(est[i]) - along(push) >= off}
+        ap = along(push) if push is not None else math.inf  # inf: nobody is ahead
         for gid in reversed(mine[1:-1]):
-            if gid != sole and gid not in beside:
+            if gid != sole and not (gid in est and along(est[gid]) - ap >= off):
                 out.append((gid, own_style))
         if mine:
             out.append((mine[-1], own_style))
