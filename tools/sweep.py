@@ -97,6 +97,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     try:
         fixed = parse_overrides(args.set)
         values = values_from_args(args)
+        if args.field == "seed" and args.seeds > 1:
+            raise ScenarioError("--seeds", "seed", "the swept field is the seed already; "
+                                "give the seeds as VALUES or --range")
     except ScenarioError as exc:
         print(f"swarm sweep: {exc}", file=sys.stderr)
         return 2
@@ -115,20 +118,23 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if invalid_all:
         print(f"swarm sweep: {rows[0]['invalid']}", file=sys.stderr)
         return 2
-    print(f"{args.field:>24}  {'seed':>4}  {'ok':>3}  {'time s':>8}  {'escaped':>7}  "
+    # the seed column, unless the seed is the swept field itself
+    seed_col = args.field != "seed"
+    head = f"{'seed':>4}  " if seed_col else ""
+    print(f"{args.field:>24}  {head}{'ok':>3}  {'time s':>8}  {'escaped':>7}  "
           f"{'contacts':>8}  outcome")
     for r in rows:
         ov = r["overrides"]
         v = json.dumps(ov[args.field])
-        seed_txt = str(ov.get("seed", "-"))
+        seed_txt = f"{str(ov.get('seed', '-')):>4}  " if seed_col else ""
         if "invalid" in r:
-            print(f"{v:>24}  {seed_txt:>4}  {'-':>3}  {'-':>8}  {'-':>7}  {'-':>8}  "
+            print(f"{v:>24}  {seed_txt}{'-':>3}  {'-':>8}  {'-':>7}  {'-':>8}  "
                   f"invalid: {r['invalid'].split(': ', 2)[-1]}")
             continue
         ok = "yes" if r["success"] else "no"
         t = f"{r['time_s']:.1f}" if r["success"] else "-"
         dist = ", ".join(f"{d:.2f}" for d in r["distances"])
-        print(f"{v:>24}  {seed_txt:>4}  {ok:>3}  {t:>8}  {str(r['escaped']):>7}  "
+        print(f"{v:>24}  {seed_txt}{ok:>3}  {t:>8}  {str(r['escaped']):>7}  "
               f"{r['contacts']:>8}  {r['reason']} (to goal: {dist} m)")
     good = [r for r in rows if r.get("success") and not r.get("escaped")]
     if good and args.field == "formation.guiders":

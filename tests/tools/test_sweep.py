@@ -28,8 +28,17 @@ def test_sweep_prints_a_row_per_value_and_keeps_invalid_values_as_rows(
 def test_sweep_over_seeds_with_a_range(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["sweep", "paper-no-obstacle", "seed", "--range", "0", "3", "--set",
                  "max_time=1", "--json"]) == 0
-    rows = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    out = capsys.readouterr().out
+    rows = json.loads(out.strip().splitlines()[-1])
     assert [r["overrides"]["seed"] for r in rows] == [0, 1, 2]
+    # the swept field is the seed: no second seed column
+    assert out.splitlines()[0].split()[:3] == ["seed", "ok", "time"]
+
+
+def test_sweeping_the_seed_with_seeds_is_a_usage_error(capsys: pytest.CaptureFixture[str]
+                                                       ) -> None:
+    assert main(["sweep", "paper-no-obstacle", "seed", "0", "1", "--seeds", "3"]) == 2
+    assert "--seeds" in capsys.readouterr().err
 
 
 def test_sweep_with_only_invalid_values_is_a_usage_error(
