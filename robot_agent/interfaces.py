@@ -129,6 +129,12 @@ class RobotParams:
     """Neighbour radio range, centre to centre, m."""
     margin: float
     """epsilon of eqs. (1) and (8), m."""
+    range_noise: float = 0.0
+    """Standard deviation of each range reading, m (0: exact). The sensor's own
+    figure, as a robot's firmware has it from calibration: in simulation the
+    scenario's ``faults.sensor_noise``. The controllers read a range within
+    ``detect_sigmas`` of these below ``sensing_range`` as nothing seen
+    (``robot_agent.controllers._common.detected``)."""
 
     def sensor_index(self, angle: float) -> int:
         """Index of the range sensor whose direction is closest to ``angle`` (rad)."""

@@ -26,6 +26,10 @@ DEFAULTS: dict[str, tuple[float, str, str]] = {
     # --- shared ---------------------------------------------------------------
     "alpha": (0.5, "1", "eq. (3) curvature; 1/2 is the physical dipole, whose loops stay "
               "within ~0.1 m behind the line-up point, clear of the old head (measured)"),
+    "detect_sigmas": (3.0, "range_noise", "choice: a range reading counts as something seen "
+                      "only this many noise deviations below s_max; measured: with 5 mm noise "
+                      "and none, a free ray read as seen about half the time, the pusher "
+                      "took noise for flanks and drove into a row at the start"),
     "s_eps_r": (0.3, "r", "E3 of Table I, s_eps: a guider stops within 0.3 r (3 cm) of its "
                 "reference point; tighter makes it circle, looser leaves ragged rows (measured)"),
     "advance_extra_r": (0.15, "r", "choice: the leader advances 2r + eps + this per cycle, so "
@@ -133,6 +137,8 @@ class Gains:
 
     r: float
     s_max: float
+    s_detect: float
+    """A range reading at or above this is nothing seen (== s_max without noise)."""
     eps: float
     v_max: float
     w_max: float
@@ -217,7 +223,8 @@ def gains(config: AgentConfig) -> Gains:
     advance = 2 * r + p.margin + t["advance_extra_r"] * r
     dead_ticks = max(1, int(round(t["dead_after"] / config.dt)))
     return Gains(
-        r=r, s_max=s, eps=p.margin, v_max=v, w_max=w, a_max=p.max_accel,
+        r=r, s_max=s, s_detect=max(0.5 * s, s - t["detect_sigmas"] * p.range_noise),
+        eps=p.margin, v_max=v, w_max=w, a_max=p.max_accel,
         al_max=p.max_turn_accel,
         alpha=t["alpha"],
         s_eps=t["s_eps_r"] * r,

@@ -10,6 +10,7 @@ time through ``SensePacket.pose``.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import replace
 
 from robot_agent.interfaces import AgentConfig, StaticMap, TeamMember
 from world_server.scenario import Scenario
@@ -33,6 +34,10 @@ def agent_configs(scenario: Scenario, run: str | None = None,
                         key=lambda m: m.id))
     radii = tuple(float(o.radius) for o in scenario.objects)
     smap = static_map(scenario)
+    # the range sensors' noise is the robots' own figure (their firmware's
+    # calibration), not knowledge of the world
+    noise = float(scenario.faults.sensor_noise)
+    robot = replace(scenario.robot, range_noise=noise) if noise > 0.0 else scenario.robot
     out: dict[str, AgentConfig] = {}
     for r in scenario.robots:
         out[r.id] = AgentConfig(
@@ -40,7 +45,7 @@ def agent_configs(scenario: Scenario, run: str | None = None,
             robot_id=r.id,
             role=r.role,
             dt=float(scenario.dt),
-            robot=scenario.robot,
+            robot=robot,
             team=team,
             object_radii=radii,
             static_map=smap if r.role == "leader" else None,

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import replace
 
-from robot_agent.interfaces import AgentConfig, Neighbour
+from robot_agent.interfaces import AgentConfig, Neighbour, SensePacket
 from robot_agent.params import Gains, gains
 
 _TAU = 2.0 * math.pi
@@ -57,6 +58,16 @@ def min_over(ranges: Sequence[float], idx: Sequence[int], default: float) -> flo
         if v < m:
             m = v
     return m
+
+
+def detected(percept: SensePacket, g: Gains) -> SensePacket:
+    """``percept`` with every range reading at or above ``Gains.s_detect`` set
+    to s_max, nothing seen (a noisy sensor's firmware threshold); ``percept``
+    itself when the sensor is exact (``range_noise`` 0)."""
+    thr, s = g.s_detect, g.s_max
+    if thr >= s:
+        return percept
+    return replace(percept, ranges=tuple(s if v >= thr else v for v in percept.ranges))
 
 
 def neighbour(nbrs: Sequence[Neighbour], robot_id: str) -> Neighbour | None:

@@ -70,6 +70,7 @@ from robot_agent.controllers import bangbang, radio, vedf
 from robot_agent.controllers._common import (
     cached_gains,
     clamp,
+    detected,
     min_over,
     neighbour,
     sector,
@@ -443,6 +444,7 @@ class GuiderController:
     def step(self, state: GuiderState, percept: SensePacket, config: AgentConfig
              ) -> tuple[GuiderState, Command, Sequence[Payload]]:
         g = cached_gains(config)
+        percept = detected(percept, g)
         me = config.robot_id
         mine, relay, relayed = radio.relay_orders(me, percept.inbox, state.relayed,
                                                   percept.tick, g.retry_ticks)

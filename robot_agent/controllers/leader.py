@@ -161,7 +161,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 from robot_agent.controllers import planner, radio, vedf
-from robot_agent.controllers._common import cached_gains, clamp, sector, wrap
+from robot_agent.controllers._common import cached_gains, clamp, detected, sector, wrap
 from robot_agent.interfaces import AgentConfig, Command, Payload, SensePacket, StaticMap
 from robot_agent.params import Gains
 
@@ -621,6 +621,7 @@ class LeaderController:
     def step(self, state: LeaderState, percept: SensePacket, config: AgentConfig
              ) -> tuple[LeaderState, Command, Sequence[Payload]]:
         g = cached_gains(config)
+        percept = detected(percept, g)
         pose = percept.pose
         if pose is None:  # no localisation: stand still, say so
             return state, Command(0.0, 0.0), [self._beacon(state)]

@@ -65,7 +65,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from robot_agent.controllers import radio
-from robot_agent.controllers._common import cached_gains, clamp, min_over, sector, wrap
+from robot_agent.controllers._common import (
+    cached_gains,
+    clamp,
+    detected,
+    min_over,
+    sector,
+    wrap,
+)
 from robot_agent.interfaces import AgentConfig, Command, Payload, SensePacket
 from robot_agent.params import Gains
 
@@ -174,6 +181,7 @@ class PusherController:
     def step(self, state: PusherState, percept: SensePacket, config: AgentConfig
              ) -> tuple[PusherState, Command, Sequence[Payload]]:
         g = cached_gains(config)
+        percept = detected(percept, g)
         fl, fr, sl, sr = flanks(percept, config, g)
         mine, relay, relayed = radio.relay_orders(radio.PUSHER, percept.inbox, state.relayed,
                                                   percept.tick, g.retry_ticks)

@@ -82,3 +82,15 @@ def test_translated_world_gives_the_same_guider_and_pusher_commands() -> None:
     moved = _run({"formation.leader": [3.3, 1.0], "goal.position": [6.8, 1.0]}, ticks)
     for k in range(ticks):
         assert np.allclose(base[k][1:], moved[k][1:], atol=1e-6), k
+
+
+def test_the_range_noise_figure_is_the_robots_own_and_nothing_else() -> None:
+    # faults.sensor_noise reaches the controllers as their sensors' noise
+    # figure (RobotParams.range_noise); the rest of the config is unchanged
+    plain = agent_configs(load_scenario("paper-no-obstacle"))
+    noisy = agent_configs(load_scenario("paper-no-obstacle", {"faults.sensor_noise": 0.005}))
+    assert all(c.robot.range_noise == 0.0 for c in plain.values())
+    for k, c in noisy.items():
+        assert c.robot.range_noise == 0.005
+        assert dataclasses.replace(c, robot=dataclasses.replace(c.robot, range_noise=0.0)) \
+            == plain[k]

@@ -13,8 +13,10 @@ from robot_agent.protocol import (
     ActPacket,
     PacketError,
     decode_act,
+    decode_config,
     decode_sense,
     encode_act,
+    encode_config,
     encode_sense,
 )
 
@@ -43,6 +45,16 @@ def test_sense_round_trip_is_exact() -> None:
     leader = SensePacket(**{**{f: getattr(SENSE, f) for f in SENSE.__dataclass_fields__},
                             "pose": Pose(2.3, 1.0, 0.1)})
     assert decode_sense(encode_sense(leader)).pose == Pose(2.3, 1.0, 0.1)
+
+
+def test_config_round_trip_is_exact_with_the_range_noise_figure() -> None:
+    from world_server.agentconfig import agent_configs
+    from world_server.scenario import load_scenario
+
+    cfgs = agent_configs(load_scenario("paper-one-obstacle", {"faults.sensor_noise": 0.004}))
+    for c in (cfgs["L"], cfgs["G3"]):
+        back = decode_config(encode_config(c))
+        assert back == c and back.robot.range_noise == 0.004
 
 
 def test_act_round_trip_is_exact() -> None:

@@ -152,3 +152,21 @@ def test_beyond_the_leader_s_reach_it_pushes_towards_where_it_last_saw_it() -> N
     # before the first sighting it keeps the object dead ahead (the start)
     _, cmd0, _ = c.step(c.initial_state(CFG), replace(packet(obj), heading=-1.0), CFG)
     assert abs(cmd0.omega) < 1e-9
+
+
+def test_a_noisy_free_ray_is_no_flank() -> None:
+    # 5 mm of range noise: a free side ray reads 1 cm short of s_max. Taken
+    # as seen it flanks that side (and the pusher would push with nobody
+    # there); the sensor's noise figure puts it below the detection threshold
+    c = PusherController()
+    short = PARAMS.sensing_range - 0.01
+    noisy = packet(ring(a90=0.05, am90=short), [FAR_LEADER])
+    exact, _, _ = c.step(c.initial_state(CFG), noisy, CFG)
+    assert exact.mode == PUSHING
+    cfg = replace(CFG, robot=replace(PARAMS, range_noise=0.005))
+    s, cmd, out = c.step(c.initial_state(cfg), noisy, cfg)
+    assert s.mode == STOP_S and (cmd.v, cmd.omega) == (0.0, 0.0)
+    assert out[0]["t"] == [["P", CODES["stop"], FLANK_LEFT, -1, 0]]
+    # something nearer than the threshold is still seen
+    near = packet(ring(a90=0.05, am90=PARAMS.sensing_range - 0.02), [FAR_LEADER])
+    assert c.step(c.initial_state(cfg), near, cfg)[0].mode == PUSHING

@@ -7,7 +7,8 @@ stands in a row. The leader stops hearing the dead guider's gossip, drops it
 from its rows after ``dead_after`` (2 s), from its travellers after
 ``dead_after_moving`` (7.5 s), and orders the next tail; the body stays
 where it stopped and is a wall like any other (a guider following a lane
-passes a waypoint it lies on).
+passes a waypoint it lies on). paper-one-obstacle runs once more with
+noisy range sensors (``faults.sensor_noise``).
 
 Each run is a full simulation (7-20 s of wall time)."""
 
@@ -38,10 +39,17 @@ def _case(name: str, kill: tuple[str, float] | None) -> Case:
     return (name, {"faults.kill": [{"robot": kill[0], "at": kill[1]}]} if kill else None)
 
 
+#: Range readings with 5 mm of Gaussian noise (seed 0): a free ray reads
+#: short of s_max half the time. Read as seen, the pusher took it for flanks
+#: at the start and drove into row 2; the objects never moved.
+NOISY: Case = ("paper-one-obstacle", {"faults.sensor_noise": 0.005, "seed": 0})
+
+
 @pytest.fixture(scope="module")
 def summaries() -> list[dict[str, Any]]:
-    """Every case's run (the e-puck experiment last), side by side on every core."""
-    return run_all([_case(n, k) for n, k in CASES] + [("paper-epuck-experiment", None)])
+    """Every case's run (the noisy run, then the e-puck experiment, last), side
+    by side on every core."""
+    return run_all([_case(n, k) for n, k in CASES] + [NOISY, ("paper-epuck-experiment", None)])
 
 
 @pytest.mark.parametrize(("i", "name", "kill"), [(i, n, k) for i, (n, k) in enumerate(CASES)])
@@ -54,6 +62,13 @@ def test_builtin_transport_succeeds(i: int, name: str, kill: tuple[str, float] |
     assert s["robot_obstacle_contacts"] == 0
     if kill:
         assert s["final_states"][kill[0]] == "dead"
+
+
+def test_transport_with_noisy_range_sensors(summaries: list[dict[str, Any]]) -> None:
+    s = summaries[-2]
+    assert s["scenario"] == "paper-one-obstacle"
+    assert s["success"], (s["reason"], s["objects"])
+    assert not s["escaped"] and s["robot_obstacle_contacts"] == 0
 
 
 def test_epuck_experiment(summaries: list[dict[str, Any]]) -> None:
