@@ -133,7 +133,7 @@ class RobotParams:
     """Standard deviation of each range reading, m (0: exact). The sensor's own
     figure, as a robot's firmware has it from calibration: in simulation the
     scenario's ``faults.sensor_noise``. The controllers read a range within
-    ``detect_sigmas`` of these below ``sensing_range`` as nothing seen
+    ``detect_sigmas`` (4) of these below ``sensing_range`` as nothing seen
     (``robot_agent.controllers._common.detected``)."""
 
     def sensor_index(self, angle: float) -> int:

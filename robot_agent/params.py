@@ -26,10 +26,12 @@ DEFAULTS: dict[str, tuple[float, str, str]] = {
     # --- shared ---------------------------------------------------------------
     "alpha": (0.5, "1", "eq. (3) curvature; 1/2 is the physical dipole, whose loops stay "
               "within ~0.1 m behind the line-up point, clear of the old head (measured)"),
-    "detect_sigmas": (3.0, "range_noise", "choice: a range reading counts as something seen "
-                      "only this many noise deviations below s_max; measured: with 5 mm noise "
-                      "and none, a free ray read as seen about half the time, the pusher "
-                      "took noise for flanks and drove into a row at the start"),
+    "detect_sigmas": (4.0, "range_noise", "choice: a range reading counts as something seen "
+                      "only this many noise deviations below s_max; measured with 5 mm noise: "
+                      "with none, a free ray read as seen half the time and the pusher drove "
+                      "into a row at the start; at 3, 24 rays at 20 Hz still saw something "
+                      "false every second or so (paper-one-obstacle 300-334 s over four seeds, "
+                      "two layouts failed); at 4, 299 s and every layout succeeds"),
     "s_eps_r": (0.3, "r", "E3 of Table I, s_eps: a guider stops within 0.3 r (3 cm) of its "
                 "reference point; tighter makes it circle, looser leaves ragged rows (measured)"),
     "advance_extra_r": (0.15, "r", "choice: the leader advances 2r + eps + this per cycle, so "

@@ -157,7 +157,8 @@ def test_beyond_the_leader_s_reach_it_pushes_towards_where_it_last_saw_it() -> N
 def test_a_noisy_free_ray_is_no_flank() -> None:
     # 5 mm of range noise: a free side ray reads 1 cm short of s_max. Taken
     # as seen it flanks that side (and the pusher would push with nobody
-    # there); the sensor's noise figure puts it below the detection threshold
+    # there); with the sensor's noise figure it is within the detection
+    # band (4 deviations, 2 cm) and reads as nothing
     c = PusherController()
     short = PARAMS.sensing_range - 0.01
     noisy = packet(ring(a90=0.05, am90=short), [FAR_LEADER])
@@ -168,5 +169,5 @@ def test_a_noisy_free_ray_is_no_flank() -> None:
     assert s.mode == STOP_S and (cmd.v, cmd.omega) == (0.0, 0.0)
     assert out[0]["t"] == [["P", CODES["stop"], FLANK_LEFT, -1, 0]]
     # something nearer than the threshold is still seen
-    near = packet(ring(a90=0.05, am90=PARAMS.sensing_range - 0.02), [FAR_LEADER])
+    near = packet(ring(a90=0.05, am90=PARAMS.sensing_range - 0.03), [FAR_LEADER])
     assert c.step(c.initial_state(cfg), near, cfg)[0].mode == PUSHING
