@@ -62,7 +62,13 @@ which the moving guider, as the leader sees it, is behind the point in the
 field's frame (so it slides in along its field line without looping round).
 
 Faulty guiders (section V-B): every guider gossips its state; an entry not
-refreshed for ``dead_after`` is a dead guider. The leader drops it from its
+refreshed for ``dead_after`` is a dead guider, provided the leader still hears
+a guider its model puts within radio range of it (for a traveller: anyone).
+Cut off from a whole group (running alone between two boxes, beyond its rows'
+radio reach), it hears all of the group's entries age together: that is
+silence, not deaths, and it orders none of them until they are heard
+again. (In ``paper-two-obstacles`` it took all 14 guiders for dead within
+0.15 s, running through the gap.) The leader drops a dead guider from its
 rows and from the travellers and orders the next tail instead; its body,
 still standing, is a wall like any obstacle. A guider taken for dead whose
 gossip comes back (it was only out of radio reach, alone behind the
@@ -634,9 +640,11 @@ class LeaderController:
         # --- faulty guiders (section V-B)
         dead = list(s.dead)
         sent = {t.id for t in s.travellers}
+        witnessed = self._witnessed(table, s, sent, config.robot.comm_range, g)
         for ent in table:
             limit = g.dead_ticks_moving if ent[0] in sent else g.dead_ticks
-            if ent[4] > limit and ent[0] not in dead and ent[0] != radio.PUSHER:
+            if ent[4] > limit and ent[0] not in dead and ent[0] != radio.PUSHER \
+                    and witnessed(ent[0]):
                 dead.append(ent[0])
         # A guider taken for dead that is heard of again was only out of radio
         # reach (behind the formation, alone): it is re-adopted, as the tail
@@ -644,6 +652,9 @@ class LeaderController:
         revived = [e for e in table if e[0] in dead and e[4] <= g.dead_ticks // 2]
         dead = [i for i in dead if all(e[0] != i for e in revived)]
         dead_t = tuple(sorted(dead))
+        # unheard but not taken for dead (cut off with a group): no orders
+        unheard = {e[0] for e in table if e[4] > g.dead_ticks and e[0] not in sent
+                   and e[0] not in dead_t and e[0] != radio.PUSHER}
         rows = (tuple(i for i in s.rows[0] if i not in dead_t),
                 tuple(i for i in s.rows[1] if i not in dead_t))
         est = {i: (px, py) for i, px, py in s.est}
@@ -747,8 +758,8 @@ class LeaderController:
                     gl[k] = ol[k] = True
                 elif not gl[k]:
                     first_pick[k] = self._pick(rows, est, k + 1, x, y, gamma,
-                                               config.static_map, g, set(), None, push_last,
-                                               None, keep(), True)
+                                               config.static_map, g, set(unheard), None,
+                                               push_last, None, keep(), True)
                     if first_pick[k] is None:
                         # No guider has a clear lane into the slot: obstacles close
                         # every way (a slanted face beside it, a box at the leader's
@@ -805,12 +816,16 @@ class LeaderController:
                 and not rear_busy:
             rear_pick = self._pick_rear(rows, est, want_rear, push_last, x, y, gamma,
                                         config.static_map, g, keep())
+            if rear_pick is not None and rear_pick[0] in unheard:
+                rear_pick = None
         ahead_pick = None
         if mode == STOP_S and not done and guard[0] and guard[1] and not alone \
                 and not rear_busy and rear_pick is None and push_last is not None \
                 and config.static_map is not None:
             ahead_pick = self._pick_ahead(rows, est, path, seg, x, y, gamma, push_last,
                                           config.static_map, g, keep)
+            if ahead_pick is not None and ahead_pick[0] in unheard:
+                ahead_pick = None
         gather = None
         if mode == STOP_S and not done and guard[0] and guard[1] and not alone \
                 and not rear_busy and rear_pick is None and ahead_pick is None \
@@ -820,6 +835,8 @@ class LeaderController:
             if hang:
                 gather = self._pick_gather(rows, est, hang, push_last, x, y, gamma,
                                            config.static_map, g, config.robot.comm_range)
+                if gather is not None and gather[0] in unheard:
+                    gather = None
         if mode == STOP_S and not done and guard[0] and guard[1] and not alone \
                 and not any(t.phase == "line" for t in travellers) and not rear_busy \
                 and rear_pick is None and ahead_pick is None and gather is None \
@@ -872,14 +889,14 @@ class LeaderController:
             next_n += 1
         if mode == STOP_S and not done:
             if not travellers and all_stop:
-                busy: set[str] = set()
+                busy: set[str] = set(unheard)
                 lanes: set[int] = set()
                 chase: set[int] = set()
                 for k in (0, 1):
                     if guard[k]:
                         continue
                     pick = first_pick[k]
-                    if pick is None or busy or lanes or chase:
+                    if pick is None or busy - unheard or lanes or chase:
                         pick = self._pick(rows, est, k + 1, x, y, gamma, smap, g, busy, lanes,
                                           push_last, chase, keep(), True)
                     if pick is None:
@@ -950,6 +967,31 @@ class LeaderController:
         return new, cmd, out
 
     # ------------------------------------------------------------------ helpers
+    @staticmethod
+    def _witnessed(table: radio.Table, s: LeaderState, sent: set[str], reach: float,
+                   g: Gains) -> Callable[[str], bool]:
+        """Whether the silence of guider ``i`` may be told a death (section
+        V-B): for a guider standing in a row, while one the model puts within
+        radio ``reach`` of it (a guider standing in a row, or the pusher) is
+        heard; for a traveller, while anyone is. Cut off from a whole group
+        (it ran ahead of its rows, or the guider that linked them left), the
+        leader hears the group's entries age together, the farther ones
+        first: that is silence, not a dozen deaths (``paper-two-obstacles``:
+        all 14 in 0.15 s, the leader alone in the gap between the boxes)."""
+        fresh = {e[0] for e in table if e[4] <= g.dead_ticks // 4}
+        at = {i: (px, py) for i, px, py in s.est if i not in sent}
+        if s.push_last is not None:
+            at[radio.PUSHER] = s.push_last
+
+        def witnessed(i: str) -> bool:
+            if i in sent or i not in at:
+                return bool(fresh)
+            p = at[i]
+            return any(j != i and j in at
+                       and math.hypot(at[j][0] - p[0], at[j][1] - p[1]) <= reach
+                       for j in fresh)
+        return witnessed
+
     @staticmethod
     def _pusher_near(percept: SensePacket, g: Gains) -> bool:
         """The pusher (range and bearing) is within the object chain plus ``lead_wait``."""

@@ -371,6 +371,33 @@ def test_a_guider_taken_for_dead_and_heard_again_is_readopted() -> None:
     assert [(t.id, t.row, t.n) for t in s2.travellers] == [("G6", 1, 4)]
 
 
+def test_a_leader_cut_off_from_its_rows_takes_nobody_for_dead() -> None:
+    # Heard once, then silence from everybody (the leader ran out of its rows'
+    # radio reach): their entries age together. That is no death: before,
+    # all six were taken for dead within a tick or two, the farther first.
+    c = LeaderController()
+    cfg = config()
+    s = c.initial_state(cfg)
+    alive = [(f"G{i}", 0, 1 if i <= 3 else 2, -1) for i in range(1, 7)]
+    s, _, _ = c.step(s, packet(0, neighbours=HEADS, inbox=[gossip(*alive)]), cfg)
+    for k in range(1, 80):
+        s, _, out = c.step(s, packet(k, neighbours=HEADS), cfg)
+        # nor is anyone unheard sent an order it cannot get
+        assert not orders(out)
+    assert s.dead == () and len(s.rows[0]) == len(s.rows[1]) == 3
+    # the left side falls free: nobody unheard is ordered to it, and once the
+    # rows are heard again their tail is
+    s, _, out = c.step(s, packet(80, neighbours=[HEADS[0]]), cfg)
+    assert s.mode == STOP_S and not orders(out)
+    s, _, out = c.step(s, packet(81, neighbours=[HEADS[0]], inbox=[gossip(*alive)]), cfg)
+    assert [o["to"] for o in orders(out)] == ["G6"]
+    s = replace(s, travellers=())
+    # one silent among guiders heard around it is dead, as before
+    for k in range(82, 140):
+        s, _, _ = c.step(s, packet(k, neighbours=HEADS, inbox=[gossip(*alive[:5])]), cfg)
+    assert s.dead == ("G6",)
+
+
 def test_a_traveller_holding_short_of_the_reach_gets_e2g_after_dead_after() -> None:
     # The leader moved on after the E1G order, so the lane ends 0.5 m from
     # the new p2, beyond lineup_order (0.35 m): once the leader has seen it
