@@ -67,6 +67,8 @@ def test_builtin_transport_succeeds(i: int, name: str, kill: tuple[str, float] |
 def test_transport_with_noisy_range_sensors(summaries: list[dict[str, Any]]) -> None:
     s = summaries[-2]
     assert s["scenario"] == "paper-one-obstacle"
+    # the noise took effect: another trajectory than the noise-free run's
+    assert s["trajectory_sha256"] != summaries[1]["trajectory_sha256"]
     assert s["success"], (s["reason"], s["objects"])
     assert not s["escaped"] and s["robot_obstacle_contacts"] == 0
 
