@@ -640,12 +640,12 @@ class LeaderController:
         # --- faulty guiders (section V-B)
         dead = list(s.dead)
         sent = {t.id for t in s.travellers}
-        witnessed = self._witnessed(table, s, sent, config.robot.comm_range, g)
-        for ent in table:
-            limit = g.dead_ticks_moving if ent[0] in sent else g.dead_ticks
-            if ent[4] > limit and ent[0] not in dead and ent[0] != radio.PUSHER \
-                    and witnessed(ent[0]):
-                dead.append(ent[0])
+        silent = [e[0] for e in table
+                  if e[4] > (g.dead_ticks_moving if e[0] in sent else g.dead_ticks)
+                  and e[0] not in dead and e[0] != radio.PUSHER]
+        if silent:  # who still hears whom: only worked out when someone is silent
+            witnessed = self._witnessed(table, s, sent, config.robot.comm_range, g)
+            dead.extend(i for i in silent if witnessed(i))
         # A guider taken for dead that is heard of again was only out of radio
         # reach (behind the formation, alone): it is re-adopted, as the tail
         # of the row its gossip names when it stands, else as a traveller.
