@@ -13,6 +13,7 @@ hit, minus ``r``, clipped to ``[0, s_max]``. A robot never sees itself.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -20,6 +21,29 @@ import numpy as np
 _TAU = 2.0 * np.pi
 #: Tolerance on the segment parameter u (dimensionless), see RangeRing.read.
 _U_SLACK = 1e-12
+
+
+def cos(a: np.ndarray) -> np.ndarray:
+    """``cos`` of each element, by the C library's ``cos`` (``math.cos``).
+
+    Not ``np.cos``: on a CPU with AVX-512, numpy computes sin, cos, arctan2
+    (and exp, log, power) with Intel's SVML, whose last bit differs from
+    the C library's (numpy issue 23523), so the same seed would give another
+    trajectory on another machine. The world's arrays are a few dozen long,
+    so the element loop costs next to nothing.
+    """
+    return np.fromiter(map(math.cos, a.ravel().tolist()), np.float64, a.size).reshape(a.shape)
+
+
+def sin(a: np.ndarray) -> np.ndarray:
+    """``sin`` of each element by ``math.sin``; see :func:`cos` for why not ``np.sin``."""
+    return np.fromiter(map(math.sin, a.ravel().tolist()), np.float64, a.size).reshape(a.shape)
+
+
+def arctan2(y: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``atan2`` of each pair by ``math.atan2``; see :func:`cos` for why not ``np.arctan2``."""
+    return np.fromiter(map(math.atan2, y.ravel().tolist(), x.ravel().tolist()), np.float64,
+                       y.size).reshape(y.shape)
 
 
 def wrap_angle(a: np.ndarray) -> np.ndarray:
@@ -121,8 +145,8 @@ class RangeRing:
         self._first = np.arange(self.n_robots)
 
         # Ray directions in world frame come from the heading by rotation.
-        self._ca = np.cos(self.angles)
-        self._sa = np.sin(self.angles)
+        self._ca = cos(self.angles)
+        self._sa = sin(self.angles)
 
     def _starts(self, rows: np.ndarray) -> np.ndarray:
         """Index of each robot's first pair in ``rows`` (ascending, every robot present)."""
@@ -141,8 +165,8 @@ class RangeRing:
         cy = centres[:, 1]
         x = cx[:n]
         y = cy[:n]
-        ch = np.cos(robot_theta)[:, None]
-        sh = np.sin(robot_theta)[:, None]
+        ch = cos(robot_theta)[:, None]
+        sh = sin(robot_theta)[:, None]
         # (N, K) unit ray directions, map frame: rotate the sensor angles by the heading.
         dx = ch * self._ca - sh * self._sa
         dy = sh * self._ca + ch * self._sa
@@ -221,7 +245,7 @@ def range_and_bearing(
     near = dist <= max_range
     near[order, np.arange(order.size)] = False
     observer, k = np.nonzero(near)
-    bearing = np.arctan2(dy[observer, k], dx[observer, k]) - robot_theta[observer]
+    bearing = arctan2(dy[observer, k], dx[observer, k]) - robot_theta[observer]
     # The difference is within (-2 pi, 2 pi); the plain modulo wraps it (it may
     # round an in-range value by an ulp, which a bearing can afford).
     bearing = np.pi - np.mod(np.pi - bearing, _TAU)

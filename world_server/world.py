@@ -45,7 +45,14 @@ import pymunk.batch as pmb
 
 from robot_agent.interfaces import Message, Neighbour, Payload, Pose, SensePacket
 from world_server.scenario import ROBOT_MASS, Scenario
-from world_server.sensors import RangeRing, range_and_bearing, static_segments, wrap_angle
+from world_server.sensors import (
+    RangeRing,
+    cos,
+    range_and_bearing,
+    sin,
+    static_segments,
+    wrap_angle,
+)
 
 #: Standard gravity, m/s^2: the normal force of the objects' ground friction.
 GRAVITY = 9.81
@@ -389,8 +396,8 @@ class World:
             # Dynamic bodies get their own velocities back unchanged; each control
             # body gets its robot's commanded speed along the robot's heading now.
             drive_dynamic[:] = dynamic
-            np.cos(heading, out=ctrl_vx)
-            np.sin(heading, out=ctrl_vy)
+            ctrl_vx[:] = cos(heading)
+            ctrl_vy[:] = sin(heading)
             ctrl_vx *= v
             ctrl_vy *= v
             io.set()
@@ -426,7 +433,7 @@ class World:
         names = self._ids_arr[other].tolist()
         seen = list(map(_new_neighbour, zip(names, dist.tolist(), bearing.tolist(), strict=True)))
         ends = np.cumsum(np.bincount(obs, minlength=n)).tolist()
-        odo_v = (r[:, 3] * np.cos(theta) + r[:, 4] * np.sin(theta)).tolist()
+        odo_v = (r[:, 3] * cos(theta) + r[:, 4] * sin(theta)).tolist()
         odo_w = r[:, 5].tolist()
         theta_l = theta.tolist()
         ranges_l = ranges.tolist()

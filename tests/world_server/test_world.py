@@ -271,3 +271,37 @@ def test_public_batch_fallback_gives_the_same_trajectory():
     assert fast._io.fast
     slow._io.fast = False
     assert _rollout(fast, 60) == _rollout(slow, 60)
+
+
+def test_the_world_uses_the_c_library_s_sin_cos_and_atan2_not_numpy_s(monkeypatch):
+    # numpy's sin, cos, arctan2, exp, log and power run Intel's SVML on a CPU
+    # with AVX-512, whose last bit differs from the C library's: the same seed
+    # would give another trajectory on another machine. The world (physics,
+    # sensors, radio, noise) must not call them.
+    def refuse(name: str):
+        def f(*a, **k):
+            raise AssertionError(f"the world called np.{name}")
+        return f
+
+    w = World(paper_scenario(faults=Faults(sensor_noise=0.005)))
+    for name in ("sin", "cos", "tan", "arctan", "arctan2", "exp", "log", "power"):
+        monkeypatch.setattr(np, name, refuse(name))
+    poses = _rollout(w, 40)
+    packets = w.sense(40, w.deliver([[{"k": 1}]] * len(w.robot_ids)))
+    assert len(poses) == 40 and len(packets) == len(w.robot_ids)
+    assert any(p.neighbours for p in packets) and any(p.inbox for p in packets)
+    assert all(math.isfinite(p.v) and math.isfinite(p.heading) for p in packets)
+    assert any(min(p.ranges) < 0.15 for p in packets)
+
+
+def test_the_world_s_sin_cos_and_atan2_are_the_c_library_s_bit_for_bit():
+    from world_server.sensors import arctan2, cos, sin
+
+    a = np.random.default_rng(1).uniform(-7.0, 7.0, (5, 7))
+    b = np.random.default_rng(2).uniform(-7.0, 7.0, (5, 7))
+    assert cos(a).tobytes() == np.array([[math.cos(v) for v in r] for r in a]).tobytes()
+    assert sin(a).tobytes() == np.array([[math.sin(v) for v in r] for r in a]).tobytes()
+    assert arctan2(a, b).tobytes() == np.array(
+        [[math.atan2(u, v) for u, v in zip(r, q, strict=True)] for r, q in zip(a, b, strict=True)]
+    ).tobytes()
+    assert cos(a).shape == (5, 7) and sin(np.zeros(0)).shape == (0,)
