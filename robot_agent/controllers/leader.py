@@ -60,6 +60,9 @@ towards the leader (gamma +- pi/2, from outside the row), from behind
 segment ``approach_lane`` long ending at p_k^L) is clear on the map and from
 which the moving guider, as the leader sees it, is behind the point in the
 field's frame (so it slides in along its field line without looping round).
+Failing both, one from which the guider is behind the point and the segment
+from it to the point is clear on the map (a slot just below a slanted
+polygon's corner, the guider come round the leader's front).
 
 Faulty guiders (section V-B): every guider gossips its state; an entry not
 refreshed for ``dead_after`` is a dead guider, provided the leader still hears
@@ -1747,4 +1750,15 @@ class LeaderController:
             k = vedf.line_constant(lx, ly, g.alpha)
             if k < best_k:
                 best_phi, best_k = phi, k
+        # No clear approach lane from a side the guider is behind: one whose
+        # field brings it straight in along a segment the map leaves clear
+        # (it is within the lining-up reach) beats a field it must loop round.
+        # (A guider that came round the leader's front to a slot just below
+        # a slanted polygon's tip looped 1.4 m ahead and was lost.)
+        if smap is not None and not planner.segment_clear(smap, (px, py), (sx, sy),
+                                                          0.5 * g.r, need):
+            return best_phi
+        for phi in cands:
+            if vedf.to_local(px, py, sx, sy, phi)[0] < 0:
+                return phi
         return best_phi

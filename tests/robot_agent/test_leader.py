@@ -198,6 +198,34 @@ def test_E2G_lining_up_is_ordered_near_the_reference_point() -> None:
     assert math.isclose(o[0]["phi"], -math.pi / 2)
 
 
+def test_a_guider_ahead_of_its_slot_comes_straight_in_when_only_its_own_way_is_clear() -> None:
+    # slanted-tip: a polygon's corner 0.12 m above row 2's slot. The approach
+    # lanes from outside the row and from ahead (0.35 m long) pass too near
+    # it, the one from behind is clear; the guider, come round the leader's
+    # front, stands 0.33 m ahead of the slot. The field from behind would
+    # loop it round (it went 1.4 m ahead and was lost); the segment from
+    # where it stands is clear, so it comes in from ahead.
+    tip = ((3.39, 1.52), (3.75, 1.37), (3.95, 1.93), (3.19, 1.83))
+    smap = replace(MAP, obstacles=(tip,))
+    c = LeaderController()
+    cfg = config(smap)
+    s0, _, _ = c.step(c.initial_state(cfg), packet(neighbours=[HEADS[0]], x=3.65), cfg)
+    trav = Traveller("G6", 2, 1, "fic", 5, 0.0, 0)
+    s0 = replace(s0, travellers=(trav,), next_n=6)
+    # G6 at (3.98, 1.19); the leader at (3.65, 1.0), p2 at (3.65, 1.25)
+    near = Neighbour("G6", math.hypot(0.33, 0.19), math.atan2(0.19, 0.33))
+    ack = gossip(("G6", radio.CODES["following-in-contact"], 2, 5))
+    s, _, out = c.step(s0, packet(1, neighbours=[HEADS[0], near], inbox=[ack], x=3.65), cfg)
+    o = orders(out)
+    assert len(o) == 1 and o[0]["to"] == "G6" and o[0]["cmd"] == "line"
+    assert math.isclose(abs(o[0]["phi"]), math.pi)
+    # from behind the slot, the same guider keeps the field from behind
+    behind = Neighbour("G6", math.hypot(0.3, 0.17), math.atan2(0.17, -0.3))
+    s, _, out = c.step(s0, packet(1, neighbours=[HEADS[0], behind], inbox=[ack], x=3.65), cfg)
+    o = orders(out)
+    assert len(o) == 1 and math.isclose(o[0]["phi"], 0.0, abs_tol=1e-9)
+
+
 def test_lined_up_traveller_becomes_the_head() -> None:
     c = LeaderController()
     cfg = config()

@@ -24,6 +24,7 @@ NAMES = [
     "alternating",
     "alternating-three-objects",
     "box-left",
+    "slanted-tip",
     "slanted",
     "three-objects",
     "turn",
