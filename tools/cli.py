@@ -25,6 +25,7 @@ SUBCOMMAND_MODULES = (
     "router",
     "compose",
     "scenarios",
+    "layouts",
 )
 
 
