@@ -1,9 +1,9 @@
 """Built-in scenarios run inproc and succeed by eq. (2): every object's centre
 within the goal radius, no object escaping (centre farther than 3 robot
 diameters from every robot), no robot touching an obstacle; also with one
-guider's controller killed mid-run (section V-B): one killed while it
-travels (following in contact round the formation), one killed while it
-stands in a row. The leader stops hearing the dead guider's gossip, drops it
+guider's controller killed mid-run (section V-B), in every built-in: some
+killed while they travel (following in contact round the formation), some
+while they stand in a row. The leader stops hearing the dead guider's gossip, drops it
 from its rows after ``dead_after`` (2 s), from its travellers after
 ``dead_after_moving`` (7.5 s), and orders the next tail; the body stays
 where it stopped and is a wall like any other (a guider following a lane
@@ -22,6 +22,8 @@ from tests.scenarios._pool import Case, run_all
 
 CASES = [
     ("paper-no-obstacle", None),
+    # G3 is following in contact round the formation at 60 s
+    ("paper-no-obstacle", ("G3", 60.0)),
     ("paper-one-obstacle", None),
     ("paper-two-obstacles", None),
     # G5 is following in contact round row 2's back at 60 s (stranded row 1)
@@ -32,6 +34,10 @@ CASES = [
     # G12 is following in contact along row 2's outside at 40 s: its body
     # lies in the lane the next guiders are sent along
     ("paper-two-obstacles", ("G12", 40.0)),
+    # e-puck sized: G1 is following in contact round row 1 at 30 s. Kills in
+    # row 2 (the box's side), whose 2 guiders then wall 0.17 m of the 0.2 m
+    # object chain, fail for 7 of 18 victims and times (README).
+    ("paper-epuck-experiment", ("G1", 30.0)),
 ]
 
 
