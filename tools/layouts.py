@@ -8,8 +8,9 @@ lists them: ``one`` (a box on either side of the path, its inner edge
 ``poly`` (a slanted convex quadrilateral on either side), ``turn`` (a goal
 off the formation's axis, with a box half the time) and ``three`` (three
 objects past one box). Every layout has the built-ins' 7 x 2 m arena, 14
-guiders and the formation of ``paper-one-obstacle``; each file is checked
-by the scenario loader before it is written.
+guiders and the formation of ``paper-one-obstacle``; each layout is
+checked by the scenario loader, and drawn again if it refuses it (a
+polygon drawn concave, 2 in 6000), before anything is written.
 
 Example: ``swarm layouts /tmp/try --count 20 --seed 7``, then
 ``swarm run /tmp/try/random7-00-one.toml`` for each.
@@ -26,6 +27,8 @@ from typing import Any
 from world_server.scenario import ScenarioError, load_scenario_text
 
 KINDS = ("one", "alt", "poly", "turn", "three")
+#: Draws of one layout before giving up (the scenario loader refuses a draw).
+_DRAWS = 50
 
 _HEAD = """# Drawn by `swarm layouts --seed {seed}` ({kind}, number {i}).
 format = 1
@@ -130,17 +133,21 @@ def cmd_layouts(args: argparse.Namespace) -> int:
     rnd = random.Random(args.seed)
     files = []
     for i in range(args.count):
-        name, text = layout(rnd, args.seed, i)
+        for _ in range(_DRAWS):
+            name, text = layout(rnd, args.seed, i)
+            try:
+                load_scenario_text(text, name)
+                break
+            except ScenarioError:
+                continue  # e.g. a polygon drawn concave (2 in 6000): draw it again
+        else:  # a generator bug: say so, write nothing
+            print(f"swarm layouts: no valid layout number {i} in {_DRAWS} draws; nothing "
+                  "written", file=sys.stderr)
+            return 2
         path = out / f"{name}.toml"
         if path.exists():
             print(f"swarm layouts: {path} exists; nothing written (choose another directory "
                   "or seed)", file=sys.stderr)
-            return 2
-        try:
-            load_scenario_text(text, str(path))
-        except ScenarioError as exc:  # a generator bug: say so, write nothing
-            print(f"swarm layouts: drew an invalid layout ({exc}); nothing written",
-                  file=sys.stderr)
             return 2
         files.append((path, text))
     out.mkdir(parents=True, exist_ok=True)

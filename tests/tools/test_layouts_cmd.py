@@ -27,6 +27,10 @@ def test_layouts_are_valid_scenarios_of_every_kind_and_seeded(tmp_path: Path, ca
     assert all(f.read_bytes() == (b / f.name).read_bytes() for f in files)
     assert main(["layouts", str(c), "--count", "10", "--seed", "4"]) == 0
     assert (c / "random4-00-one.toml").read_text() != (a / "random3-00-one.toml").read_text()
+    # seed 83 first draws a concave polygon for its third layout: drawn again
+    d = tmp_path / "d"
+    assert main(["layouts", str(d), "--count", "3", "--seed", "83"]) == 0
+    assert len(load_scenario(str(d / "random83-02-poly.toml")).obstacles) == 1
 
 
 def test_layouts_never_overwrite_and_refuse_bad_arguments(tmp_path: Path, capsys) -> None:
