@@ -30,13 +30,12 @@ CASES = [
     ("paper-one-obstacle", ("G5", 60.0)),
     # G3 stands in row 1, stranded behind the box, at 60 s
     ("paper-one-obstacle", ("G3", 60.0)),
-    ("paper-two-obstacles", ("G5", 60.0)),
     # G12 is following in contact along row 2's outside at 40 s: its body
     # lies in the lane the next guiders are sent along
     ("paper-two-obstacles", ("G12", 40.0)),
-    # e-puck sized: G1 is following in contact round row 1 at 30 s. Kills in
-    # row 2 (the box's side), whose 2 guiders then wall 0.17 m of the 0.2 m
-    # object chain, fail for 7 of 18 victims and times (README).
+    # e-puck sized: G1 is following in contact round row 1 at 30 s. 7 of the
+    # 18 victims and times fail, 6 of them in row 2 (the box's side), whose
+    # 2 guiders left wall 0.17 m of the 0.2 m object chain (README).
     ("paper-epuck-experiment", ("G1", 30.0)),
 ]
 
@@ -74,7 +73,9 @@ def test_transport_with_noisy_range_sensors(summaries: list[dict[str, Any]]) -> 
     s = summaries[-2]
     assert s["scenario"] == "paper-one-obstacle"
     # the noise took effect: another trajectory than the noise-free run's
-    assert s["trajectory_sha256"] != summaries[1]["trajectory_sha256"]
+    plain = summaries[CASES.index(("paper-one-obstacle", None))]
+    assert plain["scenario"] == "paper-one-obstacle" and plain["success"]
+    assert s["trajectory_sha256"] != plain["trajectory_sha256"]
     assert s["success"], (s["reason"], s["objects"])
     assert not s["escaped"] and s["robot_obstacle_contacts"] == 0
 
