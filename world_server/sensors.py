@@ -23,25 +23,24 @@ _TAU = 2.0 * np.pi
 _U_SLACK = 1e-12
 
 
-def cos(a: np.ndarray) -> np.ndarray:
-    """``cos`` of each element, by the C library's ``cos`` (``math.cos``).
+def cos_sin(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``cos`` and ``sin`` of each element, by the C library's (``math``).
 
-    Not ``np.cos``: on a CPU with AVX-512, numpy computes sin, cos, arctan2
-    (and exp, log, power) with Intel's SVML, whose last bit differs from
-    the C library's (numpy issue 23523), so the same seed would give another
-    trajectory on another machine. The world's arrays are a few dozen long,
-    so the element loop costs next to nothing.
+    Not ``np.cos`` and ``np.sin``: on a CPU with AVX-512, numpy computes sin,
+    cos, arctan2 (and exp, log, power) with Intel's SVML, whose last bit
+    differs from the C library's (numpy issue 23523), so the same seed would
+    give another trajectory on another machine. The world's arrays are a few
+    dozen long, so the element loop costs next to nothing.
     """
-    return np.fromiter(map(math.cos, a.ravel().tolist()), np.float64, a.size).reshape(a.shape)
-
-
-def sin(a: np.ndarray) -> np.ndarray:
-    """``sin`` of each element by ``math.sin``; see :func:`cos` for why not ``np.sin``."""
-    return np.fromiter(map(math.sin, a.ravel().tolist()), np.float64, a.size).reshape(a.shape)
+    vals = a.ravel().tolist()
+    c = np.fromiter(map(math.cos, vals), np.float64, a.size).reshape(a.shape)
+    s = np.fromiter(map(math.sin, vals), np.float64, a.size).reshape(a.shape)
+    return c, s
 
 
 def arctan2(y: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """``atan2`` of each pair by ``math.atan2``; see :func:`cos` for why not ``np.arctan2``."""
+    """``atan2`` of each pair by ``math.atan2``; see :func:`cos_sin` for why not
+    ``np.arctan2``."""
     return np.fromiter(map(math.atan2, y.ravel().tolist(), x.ravel().tolist()), np.float64,
                        y.size).reshape(y.shape)
 
@@ -145,8 +144,7 @@ class RangeRing:
         self._first = np.arange(self.n_robots)
 
         # Ray directions in world frame come from the heading by rotation.
-        self._ca = cos(self.angles)
-        self._sa = sin(self.angles)
+        self._ca, self._sa = cos_sin(self.angles)
 
     def _starts(self, rows: np.ndarray) -> np.ndarray:
         """Index of each robot's first pair in ``rows`` (ascending, every robot present)."""
@@ -165,8 +163,8 @@ class RangeRing:
         cy = centres[:, 1]
         x = cx[:n]
         y = cy[:n]
-        ch = cos(robot_theta)[:, None]
-        sh = sin(robot_theta)[:, None]
+        ch, sh = cos_sin(robot_theta)
+        ch, sh = ch[:, None], sh[:, None]
         # (N, K) unit ray directions, map frame: rotate the sensor angles by the heading.
         dx = ch * self._ca - sh * self._sa
         dy = sh * self._ca + ch * self._sa

@@ -47,9 +47,8 @@ from robot_agent.interfaces import Message, Neighbour, Payload, Pose, SensePacke
 from world_server.scenario import ROBOT_MASS, Scenario
 from world_server.sensors import (
     RangeRing,
-    cos,
+    cos_sin,
     range_and_bearing,
-    sin,
     static_segments,
     wrap_angle,
 )
@@ -396,8 +395,7 @@ class World:
             # Dynamic bodies get their own velocities back unchanged; each control
             # body gets its robot's commanded speed along the robot's heading now.
             drive_dynamic[:] = dynamic
-            ctrl_vx[:] = cos(heading)
-            ctrl_vy[:] = sin(heading)
+            ctrl_vx[:], ctrl_vy[:] = cos_sin(heading)
             ctrl_vx *= v
             ctrl_vy *= v
             io.set()
@@ -433,7 +431,8 @@ class World:
         names = self._ids_arr[other].tolist()
         seen = list(map(_new_neighbour, zip(names, dist.tolist(), bearing.tolist(), strict=True)))
         ends = np.cumsum(np.bincount(obs, minlength=n)).tolist()
-        odo_v = (r[:, 3] * cos(theta) + r[:, 4] * sin(theta)).tolist()
+        ct, st = cos_sin(theta)
+        odo_v = (r[:, 3] * ct + r[:, 4] * st).tolist()
         odo_w = r[:, 5].tolist()
         theta_l = theta.tolist()
         ranges_l = ranges.tolist()

@@ -295,7 +295,13 @@ def test_the_world_uses_the_c_library_s_sin_cos_and_atan2_not_numpy_s(monkeypatc
 
 
 def test_the_world_s_sin_cos_and_atan2_are_the_c_library_s_bit_for_bit():
-    from world_server.sensors import arctan2, cos, sin
+    from world_server.sensors import arctan2, cos_sin
+
+    def cos(a):
+        return cos_sin(a)[0]
+
+    def sin(a):
+        return cos_sin(a)[1]
 
     a = np.random.default_rng(1).uniform(-7.0, 7.0, (5, 7))
     b = np.random.default_rng(2).uniform(-7.0, 7.0, (5, 7))
