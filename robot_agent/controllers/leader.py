@@ -150,6 +150,22 @@ to the leader is never sent as a stand-in for a stranded tail
 of the guiders standing up to the other row's outside (where the path bends
 the crossing, laid in the leader's frame, runs askew to the rows).
 
+Row creep (not in the paper; :meth:`LeaderController._pick_creep`). Boxes
+on alternating sides, 0.65 m apart: the leader stands beside the second box,
+the other side's row is stranded behind the first, and the second closes the
+way round the leader's front. No lane reaches the free side's slot, and the
+leader may not go on (``alone``: that row's head stands out of its radio
+keep); the pusher stands too (its gossip), holding with the objects packed
+against the leader, so nobody comes into the radio keep and the leader would
+wait for ever. That row then steps up instead, one guider
+at a time from its head back (the head into the slot, each next a slot
+behind the one ahead), each step short enough to stay within the radio keep
+of the guider behind it, in rounds until the row stands closed up as far as
+the pusher; the guiders behind the pusher follow while those ahead of them
+are short. Each walks along its own line (the objects bulge towards the
+slots' line) and lines up by itself, as a fill ahead does. No E1L while the
+row creeps.
+
 Keeping the radio (not in the paper; orders and gossip hop along the rows).
 The leader keeps a radio graph of its model (:class:`_Radio`: itself, the
 pusher, the guiders where it has them standing, linked within radio range).
@@ -240,6 +256,8 @@ class LeaderState:
     """The pusher's gossip has reached the leader at least once."""
     wall: tuple[int, int, float] | None = None
     """The wall order the pusher has yet to acknowledge: (n, sides, run)."""
+    creep: int = 0
+    """The row (1, 2) stepping up a slot at a time (row creep), 0 for none."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -840,9 +858,32 @@ class LeaderController:
                                            config.static_map, g, config.robot.comm_range)
                 if gather is not None and gather[0] in unheard:
                     gather = None
+        # Row creep: held by ``alone`` with a side no lane reaches, the row of
+        # that side steps up, its head into the slot, then each guider behind
+        # it a slot, until the part beside the objects is closed up again.
+        creep = s.creep
+        creep_pick = None
+        if mode == STOP_S and not done and rear_pick is None and ahead_pick is None \
+                and gather is None and push_last is not None \
+                and config.static_map is not None:
+            # held for good: the pusher stands (it holds, the objects packed
+            # against the leader), so it will not come into the radio keep
+            held = alone and rep is not None and rep[4] <= g.dead_ticks \
+                and rep[1] == radio.CODES["stop"] and self._pusher_near(percept, g)
+            ks = [creep - 1] if creep else [k for k in (0, 1) if held and nolane[k]]
+            for k in ks:
+                creep_pick = self._pick_creep(rows, est, k, x, y, gamma, push_last,
+                                              config.static_map, g, unheard,
+                                              g.radio_keep * config.robot.comm_range)
+                if creep_pick is not None:
+                    creep = k + 1
+                    break
+            if creep_pick is None and not any(t.ahead for t in travellers):
+                creep = 0
         if mode == STOP_S and not done and guard[0] and guard[1] and not alone \
                 and not any(t.phase == "line" for t in travellers) and not rear_busy \
                 and rear_pick is None and ahead_pick is None and gather is None \
+                and not creep \
                 and (self._pusher_near(percept, g)
                      or self._pusher_unflanked(rows, est, push_last, x, y, gamma, config, g)):
             mode = MOVE  # E1L
@@ -887,6 +928,11 @@ class LeaderController:
             next_n += 1
         if mode == STOP_S and not travellers and all_stop and ahead_pick is not None:
             gid, k, style, lane, tgt, phi = ahead_pick
+            travellers.append(Traveller(gid, k + 1, style, "fic", next_n, phi, tick, lane,
+                                        True, tgt, ahead=True))
+            next_n += 1
+        if mode == STOP_S and not travellers and all_stop and creep_pick is not None:
+            gid, k, style, lane, tgt, phi = creep_pick
             travellers.append(Traveller(gid, k + 1, style, "fic", next_n, phi, tick, lane,
                                         True, tgt, ahead=True))
             next_n += 1
@@ -962,6 +1008,7 @@ class LeaderController:
             travellers=tuple(travellers), gossip=table, dead=dead_t, next_n=next_n,
             phis=(phis[0], phis[1]), ticks=s.ticks + 1 if mode == s.mode else 0,
             push_last=push_last, pusher_heard=s.pusher_heard or rep is not None, wall=wall,
+            creep=creep,
         )
         out.append(self._beacon(new))
         out.extend(orders)
@@ -1374,6 +1421,64 @@ class LeaderController:
             lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
             phi = wrap(qg - _row_sign(k + 1) * 0.5 * math.pi)
             return gid, k, style, lane, sq, phi
+        return None
+
+    @staticmethod
+    def _pick_creep(rows: tuple[tuple[str, ...], tuple[str, ...]], est: dict[str, Point],
+                    k: int, x: float, y: float, gamma: float, push: Point, smap: StaticMap,
+                    g: Gains, unheard: set[str], reach: float
+                    ) -> tuple[str, int, int, tuple[Point, ...], Point, float] | None:
+        """The next step of a row creep on side k: (guider, k, style, lane,
+        target, phi), or None when that row stands closed up.
+
+        Boxes on alternating sides, close together: the row of side k is
+        stranded behind the first box and the second closes the way round the
+        leader's front, so no lane reaches side k's slot; the leader, held by
+        ``alone`` (its row's head out of radio reach), would wait for ever.
+        Its own row steps up instead: target i is the slot less i slots
+        along the target heading, for the row's guiders from the head back,
+        as far as the one beside the pusher (those behind it follow while the
+        ones ahead are short); the first that stands short of
+        its target walks there straight (a lane the map and the model's
+        guiders leave clear) and lines up by itself, as a fill ahead does.
+        A step never takes a guider beyond ``reach`` of the one behind it (the
+        orders hop along the row), nor closer than a slot to the one ahead:
+        a row short by more than that steps up in several rounds."""
+        off = 2 * g.r + g.eps
+        need = g.r + g.lane_clear
+        body = 2 * g.r + 0.25 * g.eps
+        along, lateral, pt = _frame(x, y, gamma)
+        lat = lateral(slot_map(x, y, gamma, k + 1, off))
+        back = along(push) - off
+        row = rows[k]
+        short = False  # a guider beside the objects stands short of its slot
+        for i, gid in enumerate(row):
+            rear = -i * off < back
+            if rear and not short:
+                return None
+            p0 = est.get(gid)
+            if p0 is None or gid in unheard:
+                return None
+            # behind the pusher: only as far as the ones ahead need
+            a = math.inf if rear else -i * off
+            short = short or along(p0) < a - 0.5 * g.r
+            if i > 0 and row[i - 1] in est:
+                a = min(a, along(est[row[i - 1]]) - off)
+            if i + 1 < len(row) and row[i + 1] in est:
+                a = min(a, along(est[row[i + 1]]) + reach)
+            if along(p0) > a - 0.5 * g.r:
+                continue  # in its place (or ahead of it)
+            # along its own line (the objects bulge towards the slots' line),
+            # into the slot's line only at the slot itself
+            out = lat if abs(lateral(p0)) < abs(lat) else lateral(p0)
+            pts = [p0, pt(a, out)]
+            if i == 0 and a > -0.5 * g.r:
+                pts.append(pt(a, lat))
+            if not (_lane_clear(smap, pts, need, 0.5 * g.r)
+                    and _robots_clear({**est, radio.PUSHER: push}, gid, pts, body)):
+                return None
+            lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
+            return gid, k, 1 if k == 0 else -1, lane, pts[-1], gamma
         return None
 
     def _pick_gather(self, rows: tuple[tuple[str, ...], tuple[str, ...]],

@@ -1023,3 +1023,108 @@ def test_a_crossing_round_the_back_keeps_clear_of_the_other_row_s_tail_where_the
     # lets a second guider follow it in that lane)
     pick = c._pick(rows, est, 2, x, y, gamma, smap, g, {"G10"}, {-1, 0}, push, {-1})
     assert pick is not None and pick[0] == "G9" and pick[1] == -1
+
+
+#: random7-06-alt (``swarm layouts --seed 7``) at 153 s: the leader stands just
+#: above the second box, row 2 (left) is stranded behind the first box, whose
+#: row's head G10 stands 0.46 m behind the slot, out of the leader's radio keep.
+CREEP_ROWS = (("G3", "G11", "G12", "G6", "G7", "G1", "G2"),
+              ("G10", "G4", "G5", "G13", "G14", "G8", "G9"))
+CREEP_STANDS = {"G10": (3.84, 1.2), "G4": (3.45, 1.25), "G5": (3.15, 1.25),
+                "G13": (2.87, 1.25), "G14": (2.57, 1.27), "G8": (2.3, 1.25),
+                "G9": (2.05, 1.25),
+                **{gid: (3.68 - 0.27 * i, 0.72) for i, gid in enumerate(CREEP_ROWS[0])}}
+
+
+def test_a_row_no_lane_reaches_creeps_up_a_step_at_a_time_within_radio_reach() -> None:
+    from robot_agent.params import gains as _gains
+
+    boxes = (_centred_box(3.21, 1.63, 0.65, 0.45), _centred_box(4.52, 0.41, 0.68, 0.55))
+    smap = replace(MAP, obstacles=boxes)
+    cfg = config(smap)
+    g = _gains(cfg)
+    reach = g.radio_keep * cfg.robot.comm_range
+    off = 2 * g.r + g.eps
+    x, y, push = 4.3, 0.86, (3.57, 0.98)
+    est = dict(CREEP_STANDS)
+    c = LeaderController()
+
+    def pick() -> Any:
+        return c._pick_creep(CREEP_ROWS, est, 1, x, y, 0.0, push, smap, g, set(), reach)
+
+    # the head first, but no further than the radio keep from the one behind
+    gid, k, style, lane, tgt, phi = pick()
+    assert (gid, k, style, phi) == ("G10", 1, -1, 0.0)
+    assert math.isclose(tgt[0], est["G4"][0] + reach) and math.isclose(tgt[1], 1.2)
+    assert lane == ((tgt[0] - 3.84, 0.0),)  # along its own line, clear of the objects
+    row = CREEP_ROWS[1]
+    order = []
+    for _ in range(30):
+        p = pick()
+        if p is None:
+            break
+        gid, tgt = p[0], p[4]
+        i = row.index(gid)
+        assert tgt[0] > est[gid][0]  # only ever forward
+        if i + 1 < len(row):  # within radio keep of the one behind
+            assert tgt[0] - est[row[i + 1]][0] <= reach + 1e-9
+        if i > 0:  # a slot behind the one ahead
+            assert est[row[i - 1]][0] - tgt[0] >= off - 1e-9
+        est[gid] = tgt
+        order.append(gid)
+    assert pick() is None and order[0] == "G10" and len(order) < 30
+    # the head in the slot (turned into its line there), the guiders beside
+    # the objects as far as the pusher closed up a slot apart
+    assert math.isclose(est["G10"][0], x) and math.isclose(est["G10"][1], y + off)
+    beside = [gid for gid in row if est[gid][0] >= push[0] - off]
+    assert beside[:4] == ["G10", "G4", "G5", "G13"]
+    for a, b in zip(beside, beside[1:], strict=False):
+        assert est[a][0] - est[b][0] < off + 0.5 * g.r
+    assert est["G9"] == CREEP_STANDS["G9"]  # the tail, far behind, never moved
+    # no creep through an obstacle, nor for a guider the leader does not hear
+    est = dict(CREEP_STANDS)
+    wall = replace(smap, obstacles=(*boxes, _centred_box(3.9, 1.2, 0.06, 0.2)))
+    assert c._pick_creep(CREEP_ROWS, est, 1, x, y, 0.0, push, wall, g, set(), reach) is None
+    assert c._pick_creep(CREEP_ROWS, est, 1, x, y, 0.0, push, smap, g, {"G10"}, reach) is None
+
+
+def test_a_leader_held_with_no_lane_to_a_side_orders_that_row_to_creep_up() -> None:
+    # The same moment as a whole step: side 1 walled by the second box (its
+    # rays see it 7.5 cm off), side 2 free, no guider has a lane to its slot,
+    # nobody within the radio keep. Before the row creep the leader stood
+    # there for good (the run ended 2.3 m short); now it orders row 2's head
+    # to step up, and no E1L until the row is closed up.
+    team = tuple(sorted(
+        [TeamMember("L", "leader", 0, 0), TeamMember("P", "pusher", 0, 0)]
+        + [TeamMember(gid, "guider", k + 1, i) for k in (0, 1)
+           for i, gid in enumerate(CREEP_ROWS[k])], key=lambda m: m.id))
+    boxes = (_centred_box(3.21, 1.63, 0.65, 0.45), _centred_box(4.52, 0.41, 0.68, 0.55))
+    cfg = replace(config(replace(MAP, obstacles=boxes)), team=team)
+    c = LeaderController()
+    x, y = 4.3, 0.86
+    s0, _, _ = c.step(c.initial_state(cfg), packet(x=x, y=y), cfg)
+    s0 = replace(s0, mode=STOP_S, gamma=0.0, rows=CREEP_ROWS,
+                 est=tuple(sorted((i, px, py) for i, (px, py) in CREEP_STANDS.items())),
+                 push_last=(3.57, 0.98), pusher_heard=True, next_n=20)
+    angles = PARAMS.sensor_angles
+    ranges = tuple(0.08 if -130 <= math.degrees(a) <= -30 else PARAMS.sensing_range
+                   for a in angles)
+    pusher = Neighbour("P", math.hypot(0.73, 0.12), math.atan2(0.12, -0.73))
+
+    def heard(pusher_mode: str) -> Message:
+        return Message("G3", {"kind": "gs", "t": [
+            *([gid, 0, k + 1, 19, 1] for k in (0, 1) for gid in CREEP_ROWS[k]),
+            ["P", radio.CODES[pusher_mode], radio.FLANK_RIGHT | radio.FLANK_LEFT, -1, 1]]})
+
+    # the pusher holds, flanked both sides, the objects packed against the leader
+    s, cmd, out = c.step(s0, packet(1, neighbours=[pusher], ranges=ranges,
+                                    inbox=[heard("stop")], x=x, y=y), cfg)
+    o = orders(out)
+    assert s.mode == STOP_S and cmd.v == 0.0
+    assert s.creep == 2
+    assert len(o) == 1 and o[0]["to"] == "G10" and o[0]["cmd"] == "fic"
+    assert o[0].get("auto") and o[0].get("ref", "L") == "L"
+    # a pusher still pushing comes up into the radio keep by itself: no creep
+    s, cmd, out = c.step(s0, packet(1, neighbours=[pusher], ranges=ranges,
+                                    inbox=[heard("pushing")], x=x, y=y), cfg)
+    assert s.creep == 0 and not orders(out) and s.mode == STOP_S
