@@ -155,9 +155,9 @@ on alternating sides, 0.65 m apart: the leader stands beside the second box,
 the other side's row is stranded behind the first, and the second closes the
 way round the leader's front. No lane reaches the free side's slot, and the
 leader may not go on (``alone``: that row's head stands out of its radio
-keep); the pusher stands too (its gossip), holding with the objects packed
-against the leader, so nobody comes into the radio keep and the leader would
-wait for ever. That row then steps up instead, one guider
+keep); nobody is under way and the pusher stands too (its gossip), holding
+with the objects packed against the leader, so nobody comes into the radio
+keep and the leader would wait for ever. That row then steps up instead, one guider
 at a time from its head back (the head into the slot, each next a slot
 behind the one ahead), each step short enough to stay within the radio keep
 of the guider behind it, in rounds until the row stands closed up as far as
@@ -861,14 +861,18 @@ class LeaderController:
         # Row creep: held by ``alone`` with a side no lane reaches, the row of
         # that side steps up, its head into the slot, then each guider behind
         # it a slot, until the part beside the objects is closed up again.
+        alive_guiders = [a for a in table if a[0] not in dead_t and a[0] != radio.PUSHER]
+        all_stop = all(a[1] == radio.CODES["stop"] for a in alive_guiders)
         creep = s.creep
         creep_pick = None
         if mode == STOP_S and not done and rear_pick is None and ahead_pick is None \
                 and gather is None and push_last is not None \
                 and config.static_map is not None:
-            # held for good: the pusher stands (it holds, the objects packed
-            # against the leader), so it will not come into the radio keep
-            held = alone and rep is not None and rep[4] <= g.dead_ticks \
+            # held for good: nothing under way, and the pusher stands (it holds,
+            # the objects packed against the leader), so it will not come into
+            # the radio keep
+            held = alone and not travellers and all_stop \
+                and rep is not None and rep[4] <= g.dead_ticks \
                 and rep[1] == radio.CODES["stop"] and self._pusher_near(percept, g)
             ks = [creep - 1] if creep else [k for k in (0, 1) if held and nolane[k]]
             for k in ks:
@@ -909,8 +913,6 @@ class LeaderController:
                 next_n += 1
         phis = list(s.phis)
         smap = config.static_map
-        alive_guiders = [a for a in table if a[0] not in dead_t and a[0] != radio.PUSHER]
-        all_stop = all(a[1] == radio.CODES["stop"] for a in alive_guiders)
         if mode == STOP_S and not travellers and all_stop and rear_pick is not None \
                 and want_rear is not None and (done or (guard[0] and guard[1])):
             # a rear fill; at the path's end too, with the objects still short
