@@ -21,6 +21,7 @@ LAYOUTS = Path(__file__).parent / "layouts"
 NAMES = [
     "alternating-three",
     "alternating-three-small",
+    "alternating-close",
     "alternating",
     "alternating-three-objects",
     "box-left",

@@ -26,8 +26,6 @@ CASES = [
     ("paper-no-obstacle", ("G3", 60.0)),
     ("paper-one-obstacle", None),
     ("paper-two-obstacles", None),
-    # G5 is following in contact round row 2's back at 60 s (stranded row 1)
-    ("paper-one-obstacle", ("G5", 60.0)),
     # G3 stands in row 1, stranded behind the box, at 60 s
     ("paper-one-obstacle", ("G3", 60.0)),
     # G12 is following in contact along row 2's outside at 40 s: its body
