@@ -155,49 +155,18 @@ def segment_clearance(smap: StaticMap, p: Point, q: Point, step: float) -> float
     return best
 
 
-def segment_poly_gap(p: Point, q: Point, poly: Poly) -> float:
-    """Distance from segment p-q to convex CCW ``poly``, 0 where they meet.
-
-    Between a segment and a convex polygon apart from it the distance is
-    attained at an end of the segment or at a vertex of the polygon."""
-    if _seg_hits_poly(p, q, poly):
-        return 0.0
-    best = max(0.0, min(point_poly_distance(p[0], p[1], poly),
-                        point_poly_distance(q[0], q[1], poly)))
-    ex, ey = q[0] - p[0], q[1] - p[1]
-    L2 = ex * ex + ey * ey
-    for vx, vy in poly:
-        t = 0.0 if L2 == 0 else max(0.0, min(1.0, ((vx - p[0]) * ex + (vy - p[1]) * ey) / L2))
-        best = min(best, math.hypot(vx - p[0] - t * ex, vy - p[1] - t * ey))
-    return best
-
-
-#: :func:`segment_clear` first bounds a polygon's distance from the whole
-#: segment (:func:`segment_poly_gap`) when it has more samples than this.
-_GAP_SAMPLES = 6
-
-
 def segment_clear(smap: StaticMap, p: Point, q: Point, step: float, need: float) -> bool:
     """``segment_clearance(smap, p, q, step) >= need``, stopping at the first
-    sample that is nearer.
-
-    A polygon apart from the whole segment by ``need`` or more (with 1e-9 to
-    spare for rounding) has no sample nearer: it is skipped, and the answer
-    is the same."""
+    sample that is nearer."""
     pts, half = _samples(p, q, step)
     w, h = smap.size
     for x, y in pts:
         if min(x, y, w - x, h - y) < need:
             return False
     mx, my = 0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1])
-    long = len(pts) > _GAP_SAMPLES
     for poly in smap.obstacles:
         if point_poly_distance(mx, my, poly) - half >= need:
             continue
-        if long:
-            gap = segment_poly_gap(p, q, poly)
-            if gap > 0.0 and gap >= need + 1e-9:
-                continue
         for x, y in pts:
             if point_poly_distance(x, y, poly) < need:
                 return False

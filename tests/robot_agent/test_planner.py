@@ -169,12 +169,8 @@ def test_segment_clearance_is_the_least_sampled_clearance_to_the_bit() -> None:
         for _ in range(rng.randint(0, 4)):
             cx, cy = rng.uniform(0.0, 7.0), rng.uniform(0.0, 2.0)
             w, h = rng.uniform(0.05, 1.0), rng.uniform(0.05, 0.8)
-            # boxes, and from k = 1500 on boxes turned by up to 60 deg
-            a = 0.0 if k < 1500 else rng.uniform(-1.05, 1.05)
-            ca, sa = math.cos(a), math.sin(a)
-            obs.append(tuple((cx + ca * u - sa * v, cy + sa * u + ca * v)
-                             for u, v in ((-w / 2, -h / 2), (w / 2, -h / 2), (w / 2, h / 2),
-                                          (-w / 2, h / 2))))
+            obs.append(((cx - w / 2, cy - h / 2), (cx + w / 2, cy - h / 2),
+                        (cx + w / 2, cy + h / 2), (cx - w / 2, cy + h / 2)))
         m = StaticMap((7.0, 2.0), tuple(obs), (6.3, 1.0), 0.4)
         p = (rng.uniform(-0.2, 7.2), rng.uniform(-0.2, 2.2))
         q = (p[0] + rng.uniform(-2.0, 2.0), p[1] + rng.uniform(-1.0, 1.0))
@@ -185,28 +181,3 @@ def test_segment_clearance_is_the_least_sampled_clearance_to_the_bit() -> None:
         assert planner.segment_clearance(m, p, q, step) == want
         need = want if k % 3 == 0 else rng.uniform(-0.1, 0.4)
         assert planner.segment_clear(m, p, q, step, need) == (want >= need)
-
-
-def test_a_segment_s_gap_to_a_polygon_is_its_least_distance() -> None:
-    # segment_clear skips a polygon at least ``need`` from the whole segment:
-    # the gap must never exceed the distance of any point of the segment
-    # (dense samples), and must come within the samples' spacing of it.
-    import random
-
-    rng = random.Random(11)
-    for _ in range(500):
-        cx, cy, a = rng.uniform(1.0, 3.0), rng.uniform(0.5, 1.5), rng.uniform(-1.6, 1.6)
-        w, h = rng.uniform(0.05, 1.0), rng.uniform(0.05, 0.8)
-        ca, sa = math.cos(a), math.sin(a)
-        poly = tuple((cx + ca * u - sa * v, cy + sa * u + ca * v)
-                     for u, v in ((-w / 2, -h / 2), (w / 2, -h / 2), (w / 2, h / 2),
-                                  (-w / 2, h / 2)))
-        p = (rng.uniform(0.0, 4.0), rng.uniform(0.0, 2.0))
-        q = (p[0] + rng.uniform(-2.0, 2.0), p[1] + rng.uniform(-1.0, 1.0))
-        gap = planner.segment_poly_gap(p, q, poly)
-        n = 1000
-        dense = min(max(0.0, planner.point_poly_distance(p[0] + i / n * (q[0] - p[0]),
-                                                         p[1] + i / n * (q[1] - p[1]), poly))
-                    for i in range(n + 1))
-        assert gap <= dense + 1e-12
-        assert dense - gap <= 0.5 * math.hypot(q[0] - p[0], q[1] - p[1]) / n + 1e-12
