@@ -157,8 +157,8 @@ way round the leader's front. No lane reaches the free side's slot, and the
 leader may not go on (``alone``: that row's head stands out of its radio
 keep); nobody is under way and the pusher stands too (its gossip), holding
 with the objects packed against the leader, so nobody comes into the radio
-keep and the leader would wait for ever. That row then steps up instead, one guider
-at a time from its head back (the head into the slot, each next a slot
+keep and the leader would wait for ever. That row then steps up instead,
+one guider at a time from its head back (the head into the slot, each next a slot
 behind the one ahead), each step short enough to stay within the radio keep
 of the guider behind it, in rounds until the row stands closed up as far as
 the pusher; the guiders behind the pusher follow while those ahead of them
@@ -1440,9 +1440,10 @@ class LeaderController:
         Its own row steps up instead: target i is the slot less i slots
         along the target heading, for the row's guiders from the head back,
         as far as the one beside the pusher (those behind it follow while the
-        ones ahead are short); the first that stands short of
-        its target walks there straight (a lane the map and the model's
-        guiders leave clear) and lines up by itself, as a fill ahead does.
+        ones ahead are short); the first that stands short of its target
+        walks there along its own line, turning into the slots' line only at
+        the slot (a lane the map, the model's guiders and the pusher leave
+        clear), and lines up by itself, as a fill ahead does.
         A step never takes a guider beyond ``reach`` of the one behind it (the
         orders hop along the row), nor closer than a slot to the one ahead:
         a row short by more than that steps up in several rounds."""
