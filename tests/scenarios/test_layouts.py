@@ -18,6 +18,12 @@ LAYOUTS = Path(__file__).parent / "layouts"
 
 # The longest runs first: the pool hands them out in this order, so a long
 # run started last would leave the other cores idle while it finishes.
+#: Left out of the default suite (``-m slow`` runs them): the longest runs,
+#: whose rules have unit tests of their own, and variants of a kind that
+#: stays in (boxes on alternating sides).
+SLOW = {"alternating-three", "alternating-three-small", "alternating-mirror",
+        "alternating-wide", "alternating-shift", "alternating-goal"}
+
 NAMES = [
     "alternating-three",
     "alternating-three-small",
@@ -43,14 +49,17 @@ NAMES = [
 
 
 @pytest.fixture(scope="module")
-def summaries() -> dict[str, dict[str, Any]]:
-    """Every layout's run, side by side on every core."""
-    names = [p if isinstance(p, str) else p.values[0] for p in NAMES]
+def summaries(request: pytest.FixtureRequest) -> dict[str, dict[str, Any]]:
+    """The selected layouts' runs, side by side on every core."""
+    chosen = {item.callspec.params["name"] for item in request.session.items
+              if getattr(item, "originalname", "") == "test_layout_is_transported"}
+    names = [n for n in NAMES if n in chosen]
     runs = run_all([(str(LAYOUTS / f"{n}.toml"), None) for n in names])
     return dict(zip(names, runs, strict=True))
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize(
+    "name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n for n in NAMES])
 def test_layout_is_transported(name: str, summaries: dict[str, dict[str, Any]]) -> None:
     s = summaries[name]
     assert s["success"], (s["reason"], s["objects"])
