@@ -1462,9 +1462,11 @@ class LeaderController:
             p0 = est.get(gid)
             if p0 is None or gid in unheard:
                 return None
-            # behind the pusher: only as far as the ones ahead need
-            a = math.inf if rear else -i * off
-            short = short or along(p0) < a - 0.5 * g.r
+            if rear:
+                a = math.inf  # behind the pusher: only as far as the ones ahead need
+            else:
+                a = -i * off
+                short = short or along(p0) < a - 0.5 * g.r
             if i > 0 and row[i - 1] in est:
                 a = min(a, along(est[row[i - 1]]) - off)
             if i + 1 < len(row) and row[i + 1] in est:
