@@ -97,19 +97,32 @@ def _seg_hits_poly(p: Point, q: Point, poly: Poly, tol: float = 1e-9) -> bool:
     return t1 - t0 > 1e-9
 
 
-def point_poly_distance(x: float, y: float, poly: Sequence[Point]) -> float:
-    """Distance from (x, y) to a convex CCW polygon; negative inside (minus depth)."""
-    inside = True
-    best = math.inf
+@functools.lru_cache(maxsize=64)
+def _edges(poly: Poly) -> tuple[tuple[float, float, float, float, float], ...]:
+    """Each edge of ``poly`` as (ax, ay, ex, ey, |e|^2): from vertex a along e."""
     n = len(poly)
+    out = []
     for i in range(n):
         ax, ay = poly[i]
         bx, by = poly[(i + 1) % n]
         ex, ey = bx - ax, by - ay
-        L2 = ex * ex + ey * ey
-        t = 0.0 if L2 == 0 else max(0.0, min(1.0, ((x - ax) * ex + (y - ay) * ey) / L2))
+        out.append((ax, ay, ex, ey, ex * ex + ey * ey))
+    return tuple(out)
+
+
+def point_poly_distance(x: float, y: float, poly: Sequence[Point]) -> float:
+    """Distance from (x, y) to a convex CCW polygon; negative inside (minus depth)."""
+    inside = True
+    best = math.inf
+    for ax, ay, ex, ey, L2 in _edges(tuple(poly)):
+        if L2 == 0:
+            t = 0.0
+        else:
+            t = ((x - ax) * ex + (y - ay) * ey) / L2
+            t = 0.0 if t <= 0.0 else 1.0 if t >= 1.0 else t
         d = math.hypot(x - ax - t * ex, y - ay - t * ey)
-        best = min(best, d)
+        if d < best:
+            best = d
         if ex * (y - ay) - ey * (x - ax) < 0:
             inside = False
     return -best if inside else best
@@ -157,19 +170,34 @@ def segment_clearance(smap: StaticMap, p: Point, q: Point, step: float) -> float
 
 def segment_clear(smap: StaticMap, p: Point, q: Point, step: float, need: float) -> bool:
     """``segment_clearance(smap, p, q, step) >= need``, stopping at the first
-    sample that is nearer."""
-    pts, half = _samples(p, q, step)
+    sample that is nearer; the same answer to the bit, computing fewer samples."""
+    px, py = p
+    dx, dy = q[0] - px, q[1] - py
+    L = math.hypot(dx, dy)
+    n = max(1, int(math.ceil(L / step)))
     w, h = smap.size
-    for x, y in pts:
+    # A sample's x and y are rounded monotone functions of i / n, so the
+    # walls' nearest samples are the two ends.
+    for x, y in ((px, py), (px + 1.0 * dx, py + 1.0 * dy)):
         if min(x, y, w - x, h - y) < need:
             return False
-    mx, my = 0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1])
+    mx, my = 0.5 * (px + q[0]), 0.5 * (py + q[1])
+    half = 0.5 * L
+    # Samples are L / n apart and a signed distance moves no faster than the
+    # point: one at d >= need vouches for the next (d - need) / (L / n)
+    # samples, which are skipped (less a margin far beyond the rounding of a
+    # distance).
+    gap = L / n
     for poly in smap.obstacles:
         if point_poly_distance(mx, my, poly) - half >= need:
             continue
-        for x, y in pts:
-            if point_poly_distance(x, y, poly) < need:
+        i = 0
+        while i <= n:
+            t = i / n
+            d = point_poly_distance(px + t * dx, py + t * dy, poly)
+            if d < need:
                 return False
+            i += 1 + (int((d - need - 1e-9) / gap) if gap > 0 and d - need > 1e-9 else 0)
     return True
 
 
@@ -406,6 +434,35 @@ def _map_field(smap: StaticMap, cell: float) -> npt.NDArray[np.float64]:
     return best
 
 
+@functools.lru_cache(maxsize=4)
+def _hypot_table(n: int) -> npt.NDArray[np.float64]:
+    """math.hypot(a, b) for a, b in range(n), as [a, b]."""
+    table = np.array([[math.hypot(a, b) for b in range(n)] for a in range(n)])
+    table.setflags(write=False)
+    return table
+
+
+def _reaches(ok: npt.NDArray[np.bool_], s: tuple[int, int], t: tuple[int, int]) -> bool:
+    """Whether cell ``t`` can be reached from ``s`` by steps to any of the
+    eight neighbours through cells ``ok`` is True at (``ok`` has a False border;
+    ``s`` itself need not be ok): grown a ring of cells at a time."""
+    seen = np.zeros_like(ok)
+    seen[s] = True
+    grow = np.empty_like(ok)
+    while not seen[t]:
+        grow[...] = seen
+        grow[1:, :] |= seen[:-1, :]
+        grow[:-1, :] |= seen[1:, :]
+        grow[:, 1:] |= grow[:, :-1].copy()
+        grow[:, :-1] |= grow[:, 1:].copy()
+        grow &= ok
+        grow[s] = True
+        if np.array_equal(grow, seen):
+            return False
+        seen, grow = grow, seen
+    return True
+
+
 def grid_route(smap: StaticMap, start: Point, goal: Point,
                discs: tuple[tuple[float, float, float], ...], need: float, prefer: float,
                escape: float, cell: float) -> tuple[Point, ...] | None:
@@ -432,8 +489,8 @@ def grid_route(smap: StaticMap, start: Point, goal: Point,
         j1 = min(ny, int((cy + rad + prefer) / cell) + 2)
         if i0 >= i1 or j0 >= j1:
             continue
-        X, Y = np.meshgrid(xs[i0:i1], ys[j0:j1], indexing="ij")
-        room[i0:i1, j0:j1] = np.minimum(room[i0:i1, j0:j1], np.hypot(X - cx, Y - cy) - rad)
+        near = np.hypot(xs[i0:i1, None] - cx, ys[None, j0:j1] - cy) - rad
+        room[i0:i1, j0:j1] = np.minimum(room[i0:i1, j0:j1], near)
 
     def index(p: Point) -> tuple[int, int]:
         return (min(nx - 1, max(0, int(p[0] / cell))), min(ny - 1, max(0, int(p[1] / cell))))
@@ -443,46 +500,70 @@ def grid_route(smap: StaticMap, start: Point, goal: Point,
     if rl[t[0]][t[1]] <= 0.0:
         return None
     esc = escape / cell
-
-    def passable(i: int, j: int) -> bool:
-        return rl[i][j] > 0.0 or math.hypot(i - s[0], j - s[1]) <= esc
-
-    steps = [(di, dj, math.hypot(di, dj) * cell) for di in (-1, 0, 1) for dj in (-1, 0, 1)
-             if di or dj]
-    dist = {s: 0.0}
-    prev: dict[tuple[int, int], tuple[int, int]] = {}
-    heap = [(0.0, 0.0, s)]
-    while heap:
-        _, d, c = heapq.heappop(heap)
-        if c == t:
-            break
-        if d > dist.get(c, math.inf):
-            continue
-        for di, dj, ln in steps:
-            i, j = c[0] + di, c[1] + dj
-            if not (0 <= i < nx and 0 <= j < ny) or not passable(i, j):
-                continue
-            nd = d + ln * (1.0 + max(0.0, prefer - rl[i][j]) / prefer)
-            if nd < dist.get((i, j), math.inf):
-                dist[(i, j)] = nd
-                prev[(i, j)] = c
-                heapq.heappush(heap, (nd + math.hypot(i - t[0], j - t[1]) * cell, nd, (i, j)))
-    if t not in dist:
+    # Passable cells, on a grid with a border of impassable ones so that a
+    # neighbour never needs a bounds check; cell (i, j) is i * my + j of the
+    # flat lists, which orders cells as (i, j) pairs do.
+    ok = np.zeros((nx + 2, ny + 2), dtype=bool)
+    ok[1:-1, 1:-1] = room > 0.0
+    e = int(esc)
+    for i in range(max(0, s[0] - e), min(nx, s[0] + e + 1)):
+        for j in range(max(0, s[1] - e), min(ny, s[1] + e + 1)):
+            if math.hypot(i - s[0], j - s[1]) <= esc:
+                ok[i + 1, j + 1] = True
+    if not _reaches(ok, (s[0] + 1, s[1] + 1), (t[0] + 1, t[1] + 1)):
         return None
-    cells = [t]
-    while cells[-1] != s:
-        cells.append(prev[cells[-1]])
-    cells.reverse()
+    my = ny + 2
+    passable: list[bool] = ok.ravel().tolist()
+    # A step's cost factor and the cell's distance to the goal, as the
+    # scalar expressions 1 + max(0, prefer - c) / prefer and
+    # math.hypot(i - ti, j - tj) * cell would give them.
+    pad = np.zeros((nx + 2, my))
+    pad[1:-1, 1:-1] = 1.0 + np.maximum(0.0, prefer - room) / prefer
+    weight: list[float] = pad.ravel().tolist()
+    table = _hypot_table(max(nx, ny))
+    pad[1:-1, 1:-1] = table[np.abs(np.arange(nx) - t[0])][:, np.abs(np.arange(ny) - t[1])] * cell
+    guess: list[float] = pad.ravel().tolist()
+    steps = [(di * my + dj, math.hypot(di, dj) * cell) for di in (-1, 0, 1)
+             for dj in (-1, 0, 1) if di or dj]
+    sk, tk = (s[0] + 1) * my + s[1] + 1, (t[0] + 1) * my + t[1] + 1
+    dist = [math.inf] * ((nx + 2) * my)
+    dist[sk] = 0.0
+    prev = [-1] * ((nx + 2) * my)
+    heap = [(0.0, 0.0, sk)]
+    pop, push = heapq.heappop, heapq.heappush
+    while heap:
+        _, d, c = pop(heap)
+        if c == tk:
+            break
+        if d > dist[c]:
+            continue
+        for off, ln in steps:
+            k = c + off
+            if not passable[k]:
+                continue
+            nd = d + ln * weight[k]
+            if nd < dist[k]:
+                dist[k] = nd
+                prev[k] = c
+                push(heap, (nd + guess[k], nd, k))
+    flat = [tk]
+    while flat[-1] != sk:
+        flat.append(prev[flat[-1]])
+    cells = [(k // my - 1, k % my - 1) for k in reversed(flat)]
     pts = [start, *(((i + 0.5) * cell, (j + 0.5) * cell) for i, j in cells[1:-1]), goal]
     rooms = [rl[i][j] for i, j in cells]
 
     def straight(a: int, b: int) -> bool:
-        low = min(min(rooms[a:b + 1]), prefer)
+        low = min(min(rooms[a:b + 1]), prefer) - 1e-9
         (ax, ay), (bx, by) = pts[a], pts[b]
-        n = max(1, int(math.ceil(math.hypot(bx - ax, by - ay) / (0.5 * cell))))
-        for k in range(n + 1):
-            i, j = index((ax + (bx - ax) * k / n, ay + (by - ay) * k / n))
-            if rl[i][j] < low - 1e-9:
+        ex, ey = bx - ax, by - ay
+        n = max(1, int(math.ceil(math.hypot(ex, ey) / (0.5 * cell))))
+        for k in range(n + 1):  # index() inlined: this is the router's inner loop
+            i = int((ax + ex * k / n) / cell)
+            j = int((ay + ey * k / n) / cell)
+            i = 0 if i < 0 else nx - 1 if i >= nx else i
+            j = 0 if j < 0 else ny - 1 if j >= ny else j
+            if rl[i][j] < low:
                 return False
         return True
 

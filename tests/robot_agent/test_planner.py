@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from robot_agent.controllers import planner
 from robot_agent.interfaces import StaticMap
 
@@ -155,6 +157,28 @@ def test_a_grid_route_keeps_out_of_discs() -> None:
     near = ((0.42, 0.45, 0.21),)
     assert planner.grid_route(m, start, goal, near, 0.15, 0.1, 0.0, 0.05) is None
     assert planner.grid_route(m, start, goal, near, 0.15, 0.1, 0.15, 0.05) is not None
+
+
+def test_the_router_s_reach_check_agrees_with_a_breadth_first_search() -> None:
+    # grid_route answers None without its A* when the goal cell cannot be
+    # reached; _reaches must agree with a plain search over the eight neighbours
+    rng = np.random.default_rng(3)
+    for trial in range(200):
+        ok = np.zeros((14, 11), dtype=bool)
+        ok[1:-1, 1:-1] = rng.random((12, 9)) < 0.45 + 0.002 * trial
+        s = (int(rng.integers(1, 13)), int(rng.integers(1, 10)))
+        t = (int(rng.integers(1, 13)), int(rng.integers(1, 10)))
+        ok[t] = True
+        seen, todo = {s}, [s]
+        while todo:
+            i, j = todo.pop()
+            for di in (-1, 0, 1):
+                for dj in (-1, 0, 1):
+                    q = (i + di, j + dj)
+                    if ok[q] and q not in seen:
+                        seen.add(q)
+                        todo.append(q)
+        assert planner._reaches(ok, s, t) == (t in seen), (trial, s, t)
 
 
 def test_segment_clearance_is_the_least_sampled_clearance_to_the_bit() -> None:
