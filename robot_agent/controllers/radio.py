@@ -107,8 +107,7 @@ def merge_gossip(table: Table, inbox: Iterable[Message], own: Entry | None,
             # age first and build the entry only when it wins
             if type(e) is not list or len(e) != 5:
                 continue
-            gid = e[0]
-            age = e[4]
+            gid, code, row, n, age = e
             if type(gid) is not str:
                 continue
             if type(age) is not int:
@@ -120,13 +119,17 @@ def merge_gossip(table: Table, inbox: Iterable[Message], own: Entry | None,
             cur = get(gid)
             if cur is not None and age > cur[4]:
                 continue
+            if type(code) is int and type(row) is int and type(n) is int:
+                best[gid] = (gid, code, row, n, age)
+                continue
             try:
-                best[gid] = (gid, int(e[1]), int(e[2]), int(e[3]), age)
+                best[gid] = (gid, int(code), int(row), int(n), age)
             except (TypeError, ValueError):
                 continue
     if own is not None:
         best[own[0]] = own
-    return tuple(best[k] for k in sorted(best) if best[k][4] <= KEEP_AGES * max_age)
+    keep = KEEP_AGES * max_age
+    return tuple(e for _, e in sorted(best.items()) if e[4] <= keep)
 
 
 def gossip_payload(table: Table, max_age: int) -> dict[str, Any]:
