@@ -623,11 +623,18 @@ class LeaderController:
         # outside of a bend of 50 deg (34 deg went through). The path first
         # turns by at most _TURN_MAX a chain's length at a time.
         chain = 2 * g.r + g.eps + sum(2 * o for o in config.object_radii)
+        # Past an obstacle the path ran next to, a chain of three objects
+        # (0.92 m from the leader to the pusher) ramps back over its own
+        # length, not the 0.5 m lead-in: bent across the obstacle's end by a
+        # short ramp, its rear object rode out into the pocket beyond it.
+        # Two objects keep the short ramp (README, "Running next to obstacles").
+        ramp = 2 * (2 * g.r + g.eps)
+        tail = max(ramp, g.chain) if len(config.object_radii) >= 3 else None
         lead: list[Point] = []
         at, h = (x, y), th
         while True:
             path = planner.plan(smap, at, clear, g.plan_wall, clear, final_offset, band,
-                                2 * (2 * g.r + g.eps), near)
+                                ramp, near, tail)
             if len(path) < 2 or len(lead) == _LEAD_MAX:
                 break
             turn = wrap(math.atan2(path[1][1] - path[0][1], path[1][0] - path[0][0]) - h)

@@ -250,14 +250,17 @@ def _visibility(start: Point, goal: Point, polys: Sequence[Poly], lo: Point, hi:
 
 
 def hug(smap: StaticMap, path: Sequence[Point], band: tuple[float, float], target: float,
-        lead: float, obstacle_clear: float, wall_clear: float) -> list[Point]:
+        lead: float, obstacle_clear: float, wall_clear: float,
+        tail: float | None = None) -> list[Point]:
     """``path`` pulled sideways towards obstacles that lie nearly beside it.
 
     An obstacle wholly on one side of a leg, overlapping it along the leg,
     whose nearest point is between ``band[0]`` and ``band[1]`` from the leg's
     line (in the row's lane, but beyond what the pusher's side rays reach
     from the path) gets the leg bent to run ``target`` from it along its
-    length, with ramps ``lead`` long before and after: the obstacle then
+    length, with ramps ``lead`` long before and after (after: ``tail``
+    long when that is longer, but ending no later than where the next
+    bend's ramp would start, nor before ``lead``): the obstacle then
     walls the corridor where the leader and the pusher can sense it (the
     paper's preference for running next to obstacles). A bend that would
     come nearer than ``obstacle_clear`` to an obstacle, or ``wall_clear`` to
@@ -295,7 +298,13 @@ def hug(smap: StaticMap, path: Sequence[Point], band: tuple[float, float], targe
                 if s0 - lead < last and (bends[j - 1][2] > 0) != (sh > 0):
                     ok = False
                     break
-            r0, r1 = max(last, s0 - lead), min(L, s1 + lead)
+            r0 = max(last, s0 - lead)
+            r1 = s1 + lead
+            if tail is not None and tail > lead:
+                # the longer ramp back, cut short of the next bend's lead-in
+                nxt = bends[j + 1][0] - lead if j + 1 < len(bends) else math.inf
+                r1 = min(s1 + tail, max(r1, nxt))
+            r1 = min(L, r1)
             pts += [(r0, 0.0), (s0, sh), (s1, sh), (r1, 0.0)]
             last = r1
         if ok and bends:
@@ -314,13 +323,13 @@ def hug(smap: StaticMap, path: Sequence[Point], band: tuple[float, float], targe
 def plan(smap: StaticMap, start: Point, obstacle_clear: float, wall_clear: float,
          min_wall_clear: float, final_offset: float,
          hug_band: tuple[float, float] | None = None, hug_lead: float = 0.5,
-         hug_clear: float | None = None) -> tuple[Point, ...]:
+         hug_clear: float | None = None, hug_tail: float | None = None) -> tuple[Point, ...]:
     """Waypoints from ``start`` to the goal, then ``final_offset`` m beyond it.
 
     ``hug_band``: see :func:`hug` (the path then runs ``hug_clear``, by
     default ``obstacle_clear``, from an obstacle whose nearest point lies
     within the band from it, and a bent leg keeps ``hug_clear`` from every
-    other obstacle too).
+    other obstacle too; ``hug_lead`` and ``hug_tail`` are its ramps).
 
     The final extension puts the leader where the chain of objects behind it
     is centred on the goal. Wall clearance ``wall_clear`` is tried first, then
@@ -341,7 +350,7 @@ def plan(smap: StaticMap, start: Point, obstacle_clear: float, wall_clear: float
         path = [start, goal]
     elif hug_band is not None:
         near = obstacle_clear if hug_clear is None else hug_clear
-        path = hug(smap, path, hug_band, near, hug_lead, near, min_wall_clear)
+        path = hug(smap, path, hug_band, near, hug_lead, near, min_wall_clear, hug_tail)
     # A bend that ends at the goal repeats it: drop repeated points, or the
     # last leg has no direction and the extension below is lost.
     pts = [path[0]]

@@ -133,6 +133,29 @@ def test_beside_a_box_that_walls_the_corridor_the_path_keeps_the_rows_width() ->
         assert near >= 0.14 + 1e-3  # the larger object passes it
 
 
+def test_past_a_box_it_ran_next_to_a_three_object_chain_ramps_back_over_its_length() -> None:
+    # random8-19-three: a box on the left whose face is 0.3 m off the axis.
+    # With a 0.5 m ramp back the 0.92 m chain bent across the box's end and
+    # the rear object rode out into the pocket beyond it. Two objects keep
+    # the 0.5 m ramp.
+    from robot_agent.params import gains as _gains
+    box = _centred_box(3.5, 1.55, 0.8, 0.5)
+    smap = StaticMap(size=(7.0, 2.0), obstacles=(box,), goal=(6.3, 1.0), goal_radius=0.4)
+    ends = {}
+    for radii in ((0.14, 0.12), (0.14, 0.12, 0.10)):
+        cfg = replace(config(smap), object_radii=radii)
+        c = LeaderController()
+        s, _, _ = c.step(c.initial_state(cfg), packet(neighbours=HEADS), cfg)
+        bent = [p for p in s.path if p[1] > 1.0 + 1e-6]
+        assert bent and all(3.1 - 1e-6 <= p[0] <= 3.9 + 1e-6 for p in bent), s.path
+        back = [p for p in s.path if p[0] > 3.9 + 1e-6]
+        assert math.isclose(back[0][1], 1.0)
+        ends[len(radii)] = back[0][0] - 3.9
+    assert math.isclose(ends[2], 0.5)
+    assert math.isclose(ends[3], _gains(replace(config(smap), object_radii=(0.14, 0.12, 0.10))
+                                        ).chain)
+
+
 def test_E1L_both_sides_guarded_and_pusher_near_moves() -> None:
     c = LeaderController()
     s, cmd, _ = c.step(c.initial_state(config()), packet(neighbours=[*HEADS, PUSHER]), config())

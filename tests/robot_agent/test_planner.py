@@ -72,6 +72,29 @@ def test_path_is_pulled_next_to_an_obstacle_just_beyond_the_pushers_rays() -> No
     assert path[-1] == (6.3, 1.0)
 
 
+def test_a_longer_ramp_back_after_an_obstacle_stops_short_of_the_next_one() -> None:
+    # The box of the test above: with hug_tail 0.92 (a three-object chain)
+    # the path is back on the axis 0.92 m past the box's end instead of 0.5.
+    band = (0.235, 0.35)
+    m = StaticMap((7.0, 2.0), (_box(2.6, 0.15, 3.4, 0.75),), (6.3, 1.0), 0.4)
+    short = planner.plan(m, (2.3, 1.0), 0.19, 0.35, 0.19, 0.0, band, 0.5)
+    long = planner.plan(m, (2.3, 1.0), 0.19, 0.35, 0.19, 0.0, band, 0.5, hug_tail=0.92)
+    back = [p for p in long if p[0] > 3.4 and math.isclose(p[1], 1.0)]
+    assert math.isclose(back[0][0], 3.4 + 0.92)
+    assert math.isclose([p for p in short if p[0] > 3.4][0][0], 3.4 + 0.5)
+    # A second box on the same side 1.2 m on: the ramp back is cut where the
+    # next one's 0.5 m lead-in starts (x 4.1), never shorter than 0.5 m.
+    m2 = StaticMap((7.0, 2.0), (_box(2.6, 0.15, 3.4, 0.75), _box(4.6, 0.15, 5.4, 0.75)),
+                   (6.3, 1.0), 0.4)
+    two = planner.plan(m2, (2.3, 1.0), 0.19, 0.35, 0.19, 0.0, band, 0.5, hug_tail=0.92)
+    between = [p for p in two if 3.4 < p[0] < 4.6]
+    assert len(between) == 1 and math.isclose(between[0][0], 4.1)
+    assert math.isclose(between[0][1], 1.0)
+    flat = [p for p in planner.plan(m2, (2.3, 1.0), 0.19, 0.35, 0.19, 0.0, band, 0.5)
+            if 3.4 < p[0] < 4.6]
+    assert [(round(x, 9), round(y, 9)) for x, y in flat] == [(3.9, 1.0), (4.1, 1.0)]
+
+
 def test_path_is_not_bent_for_an_obstacle_already_sensed_or_out_of_the_lane() -> None:
     band = (0.235, 0.35)
     for box in (_box(2.45, 0.15, 3.45, 0.8), _box(2.6, 0.15, 3.4, 0.5)):  # 0.2 m and 0.5 m
