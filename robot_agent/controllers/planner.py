@@ -97,9 +97,11 @@ def _seg_hits_poly(p: Point, q: Point, poly: Poly, tol: float = 1e-9) -> bool:
     return t1 - t0 > 1e-9
 
 
-@functools.lru_cache(maxsize=64)
+@functools.lru_cache(maxsize=4096)
 def _edges(poly: Poly) -> tuple[tuple[float, float, float, float, float], ...]:
-    """Each edge of ``poly`` as (ax, ay, ex, ey, |e|^2): from vertex a along e."""
+    """Each edge of ``poly`` as (ax, ay, ex, ey, |e|^2): from vertex a along e
+    (remembered for every obstacle of any map a run could hold, and the
+    planner's grown copies of them)."""
     n = len(poly)
     out = []
     for i in range(n):
