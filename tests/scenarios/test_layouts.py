@@ -22,7 +22,8 @@ LAYOUTS = Path(__file__).parent / "layouts"
 #: whose rules have unit tests of their own, and variants of a kind that
 #: stays in (boxes on alternating sides).
 SLOW = {"alternating-three", "alternating-three-small", "alternating-mirror",
-        "alternating-wide", "alternating-shift", "alternating-goal", "three-objects-hug"}
+        "alternating-wide", "alternating-shift", "alternating-goal", "alternating",
+        "three-objects-hug"}
 
 NAMES = [
     "alternating-three",
