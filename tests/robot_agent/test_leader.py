@@ -134,10 +134,10 @@ def test_beside_a_box_that_walls_the_corridor_the_path_keeps_the_rows_width() ->
 
 
 def test_past_a_box_it_ran_next_to_a_three_object_chain_ramps_back_over_its_length() -> None:
-    # random8-19-three: a box on the left whose face is 0.3 m off the axis.
-    # With a 0.5 m ramp back the 0.92 m chain bent across the box's end and
-    # the rear object rode out into the pocket beyond it. Two objects keep
-    # the 0.5 m ramp.
+    # As in three-objects-hug (random8-19-three), a box on the left whose face
+    # is 0.3 m off the axis (0.275 there): with a 0.5 m ramp back the 0.92 m
+    # chain bent across the box's end and the rear object rode out into the
+    # pocket beyond it. Two objects keep the 0.5 m ramp.
     from robot_agent.params import gains as _gains
     box = _centred_box(3.5, 1.55, 0.8, 0.5)
     smap = StaticMap(size=(7.0, 2.0), obstacles=(box,), goal=(6.3, 1.0), goal_radius=0.4)
