@@ -21,10 +21,10 @@ LAYOUTS = Path(__file__).parent / "layouts"
 #: Left out of the default suite (``-m slow`` runs them): the longest runs,
 #: whose rules have unit tests of their own, and variants of a kind that
 #: stays in (boxes on alternating sides; three objects past a box the path
-#: runs next to, as in alternating-three-objects).
+#: runs next to, as in alternating-three-objects; slanted polygons).
 SLOW = {"alternating-three", "alternating-three-small", "alternating-mirror",
         "alternating-wide", "alternating-shift", "alternating-goal", "alternating",
-        "three-objects-hug"}
+        "three-objects-hug", "slanted-bar"}
 
 NAMES = [
     "alternating-three",
