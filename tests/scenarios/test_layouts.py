@@ -16,8 +16,6 @@ from tests.scenarios._pool import run_all
 LAYOUTS = Path(__file__).parent / "layouts"
 
 
-# The longest runs first: the pool hands them out in this order, so a long
-# run started last would leave the other cores idle while it finishes.
 #: Left out of the default suite (``-m slow`` runs them): the longest runs,
 #: whose rules have unit tests of their own, and variants of a kind that
 #: stays in (boxes on alternating sides; three objects past a box the path
@@ -26,6 +24,8 @@ SLOW = {"alternating-three", "alternating-three-small", "alternating-mirror",
         "alternating-wide", "alternating-shift", "alternating-goal", "alternating",
         "three-objects-hug", "slanted-bar"}
 
+# The longest runs first: the pool hands them out in this order, so a long
+# run started last would leave the other cores idle while it finishes.
 NAMES = [
     "alternating-three",
     "alternating-three-small",
