@@ -11,7 +11,7 @@ from typing import Any
 
 import pytest
 
-from tests.scenarios._pool import run_all
+from tests.scenarios._pool import Case, prefetch, run_all
 
 LAYOUTS = Path(__file__).parent / "layouts"
 
@@ -22,43 +22,57 @@ LAYOUTS = Path(__file__).parent / "layouts"
 #: runs next to, as in alternating-three-objects; slanted polygons).
 SLOW = {"alternating-three", "alternating-three-small", "alternating-mirror",
         "alternating-wide", "alternating-shift", "alternating-goal", "alternating",
-        "three-objects-hug", "slanted-bar"}
+        "three-objects-hug", "slanted-bar", "alternating-medium", "alternating-small"}
 
-# The longest runs first: the pool hands them out in this order, so a long
-# run started last would leave the other cores idle while it finishes.
-NAMES = [
-    "alternating-three",
-    "alternating-three-small",
-    "alternating-close",
-    "alternating",
-    "alternating-three-objects",
-    "box-left",
-    "slanted-tip",
-    "slanted",
-    "three-objects",
-    "three-objects-hug",
-    "turn",
-    "alternating-wide",
-    "alternating-medium",
-    "alternating-mirror",
-    "alternating-goal",
-    "triangle",
-    "slanted-bar",
-    "turn-sharp",
-    "alternating-small",
-    "alternating-shift",
-    "alternating-square",
-]
+#: Each layout and its transport time (simulated s, the README's table),
+#: the weight :func:`tests.scenarios._pool.prefetch` orders the runs by.
+NAMES = {
+    "alternating-three": 564,
+    "alternating-three-small": 537,
+    "alternating-close": 394,
+    "alternating": 390,
+    "alternating-three-objects": 348,
+    "box-left": 376,
+    "slanted-tip": 344,
+    "slanted": 277,
+    "three-objects": 304,
+    "three-objects-hug": 343,
+    "turn": 235,
+    "alternating-wide": 301,
+    "alternating-medium": 318,
+    "alternating-mirror": 328,
+    "alternating-goal": 269,
+    "triangle": 343,
+    "slanted-bar": 367,
+    "turn-sharp": 217,
+    "alternating-small": 335,
+    "alternating-shift": 315,
+    "alternating-square": 324,
+}
+
+
+def _path(name: str) -> str:
+    return str(LAYOUTS / f"{name}.toml")
+
+
+def _chosen(items: list[pytest.Item]) -> list[str]:
+    """The selected layouts, in NAMES' order."""
+    chosen = {item.callspec.params["name"] for item in items
+              if getattr(item, "originalname", "") == "test_layout_is_transported"}
+    return [n for n in NAMES if n in chosen]
+
+
+def sim_cases(items: list[pytest.Item]) -> list[tuple[Case, float]]:
+    """The selected layouts' runs, with their weights (for the shared pool)."""
+    return [((_path(n), None), NAMES[n]) for n in _chosen(items)]
 
 
 @pytest.fixture(scope="module")
 def summaries(request: pytest.FixtureRequest) -> dict[str, dict[str, Any]]:
-    """The selected layouts' runs, side by side on every core."""
-    chosen = {item.callspec.params["name"] for item in request.session.items
-              if getattr(item, "originalname", "") == "test_layout_is_transported"}
-    names = [n for n in NAMES if n in chosen]
-    runs = run_all([(str(LAYOUTS / f"{n}.toml"), None) for n in names])
-    return dict(zip(names, runs, strict=True))
+    """The selected layouts' runs (every scenario module's runs share one pool)."""
+    prefetch(request.session)
+    names = _chosen(request.session.items)
+    return dict(zip(names, run_all([(_path(n), None) for n in names]), strict=True))
 
 
 @pytest.mark.parametrize(

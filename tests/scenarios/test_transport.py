@@ -18,7 +18,7 @@ from typing import Any
 
 import pytest
 
-from tests.scenarios._pool import Case, run_all
+from tests.scenarios._pool import Case, prefetch, run_all
 
 CASES = [
     ("paper-no-obstacle", None),
@@ -48,11 +48,28 @@ def _case(name: str, kill: tuple[str, float] | None) -> Case:
 NOISY: Case = ("paper-one-obstacle", {"faults.sensor_noise": 0.005, "seed": 0})
 
 
+#: Roughly how long each built-in runs (simulated s, 8 robots counted as
+#: half of 16), the weight :func:`tests.scenarios._pool.prefetch` orders the
+#: runs by.
+WEIGHTS = {"paper-no-obstacle": 206.0, "paper-one-obstacle": 297.0,
+           "paper-two-obstacles": 162.0, "paper-epuck-experiment": 60.0}
+
+
+def _all() -> list[Case]:
+    """Every case's run: CASES, then the noisy run, then the e-puck experiment."""
+    return [_case(n, k) for n, k in CASES] + [NOISY, ("paper-epuck-experiment", None)]
+
+
+def sim_cases(items: list[pytest.Item]) -> list[tuple[Case, float]]:
+    """This module's runs, with their weights (for the shared pool)."""
+    return [(c, WEIGHTS[c[0]]) for c in _all()]
+
+
 @pytest.fixture(scope="module")
-def summaries() -> list[dict[str, Any]]:
-    """Every case's run (the noisy run, then the e-puck experiment, last), side
-    by side on every core."""
-    return run_all([_case(n, k) for n, k in CASES] + [NOISY, ("paper-epuck-experiment", None)])
+def summaries(request: pytest.FixtureRequest) -> list[dict[str, Any]]:
+    """Every case's run (every scenario module's runs share one pool)."""
+    prefetch(request.session)
+    return run_all(_all())
 
 
 @pytest.mark.parametrize(("i", "name", "kill"), [(i, n, k) for i, (n, k) in enumerate(CASES)])
