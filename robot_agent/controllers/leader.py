@@ -610,8 +610,15 @@ class LeaderController:
             acc += ro
         final_offset = sum(offs) / len(offs) if offs else 0.0
         # an obstacle in a row's lane but beyond the pusher's side rays from the
-        # path: run next to it, so that it walls the corridor where it is sensed
-        band = (g.r + 0.9 * g.s_max, 3 * g.r + g.eps)
+        # path: run next to it, so that it walls the corridor where it is sensed.
+        # A chain of three objects only bends towards one that takes half a
+        # guider or more of the slot (its face within 2r + eps + r/2 of the
+        # path): bent 0.13 m or more towards a face farther out (0.31-0.35 m
+        # off the axis), its rear object slid onto the face and was left
+        # behind past the obstacle's end; not bent, those layouts went through
+        # (README, "Running next to obstacles").
+        three = len(config.object_radii) >= 3
+        band = (g.r + 0.9 * g.s_max, (2.5 if three else 3.0) * g.r + g.eps)
         clear = big + g.plan_clear
         # Beside it, the corridor as wide as between the rows (a guider's
         # inner edge is r + eps from the path), give or take plan_hug: at
@@ -629,7 +636,7 @@ class LeaderController:
         # short ramp, its rear object rode out into the pocket beyond it.
         # Two objects keep the short ramp (README, "Running next to obstacles").
         ramp = 2 * (2 * g.r + g.eps)
-        tail = max(ramp, g.chain) if len(config.object_radii) >= 3 else None
+        tail = max(ramp, g.chain) if three else None
         lead: list[Point] = []
         at, h = (x, y), th
         while True:

@@ -135,11 +135,11 @@ def test_beside_a_box_that_walls_the_corridor_the_path_keeps_the_rows_width() ->
 
 def test_past_a_box_it_ran_next_to_a_three_object_chain_ramps_back_over_its_length() -> None:
     # As in three-objects-hug (random8-19-three), a box on the left whose face
-    # is 0.3 m off the axis (0.275 there): with a 0.5 m ramp back the 0.92 m
-    # chain bent across the box's end and the rear object rode out into the
-    # pocket beyond it. Two objects keep the 0.5 m ramp.
+    # is 0.275 m off the axis: with a 0.5 m ramp back the 0.92 m chain bent
+    # across the box's end and the rear object rode out into the pocket
+    # beyond it. Two objects keep the 0.5 m ramp.
     from robot_agent.params import gains as _gains
-    box = _centred_box(3.5, 1.55, 0.8, 0.5)
+    box = _centred_box(3.5, 1.525, 0.8, 0.5)
     smap = StaticMap(size=(7.0, 2.0), obstacles=(box,), goal=(6.3, 1.0), goal_radius=0.4)
     ends = {}
     for radii in ((0.14, 0.12), (0.14, 0.12, 0.10)):
@@ -154,6 +154,25 @@ def test_past_a_box_it_ran_next_to_a_three_object_chain_ramps_back_over_its_leng
     assert math.isclose(ends[2], 0.5)
     assert math.isclose(ends[3], _gains(replace(config(smap), object_radii=(0.14, 0.12, 0.10))
                                         ).chain)
+
+
+def test_a_three_object_chain_runs_next_to_a_box_only_if_it_takes_half_a_slot() -> None:
+    # As in random9-14-three: a box in the right row's lane beginning 1.1 m
+    # ahead, its face 0.32 m off the axis (the slot's guider would overlap it
+    # by 3 cm). Two objects run next to it; a chain of three goes straight
+    # (bent 0.16 m towards it, its rear object slid onto the face and was
+    # left behind past the box's end). With the face 0.28 m off (5 cm of
+    # overlap, more than r/2) both run next to it.
+    for face, three_bends in ((0.68, False), (0.72, True)):
+        box = _centred_box(3.72, face - 0.265, 0.63, 0.53)
+        smap = StaticMap(size=(7.0, 2.0), obstacles=(box,), goal=(6.3, 1.0), goal_radius=0.4)
+        bent = {}
+        for radii in ((0.14, 0.12), (0.14, 0.12, 0.10)):
+            cfg = replace(config(smap), object_radii=radii)
+            c = LeaderController()
+            s, _, _ = c.step(c.initial_state(cfg), packet(neighbours=HEADS), cfg)
+            bent[len(radii)] = any(p[1] < 0.9 for p in s.path)
+        assert bent == {2: True, 3: three_bends}, (face, bent)
 
 
 def test_E1L_both_sides_guarded_and_pusher_near_moves() -> None:
