@@ -613,10 +613,9 @@ class LeaderController:
         # path: run next to it, so that it walls the corridor where it is sensed.
         # A chain of three objects only bends towards one that takes half a
         # guider or more of the slot (its face within 2r + eps + r/2 of the
-        # path): bent 0.13 m or more towards a face farther out (0.31-0.35 m
-        # off the axis), its rear object slid onto the face and was left
-        # behind past the obstacle's end; not bent, those layouts went through
-        # (README, "Running next to obstacles").
+        # path): bent 0.15 m or more towards a face farther out (0.31-0.35 m
+        # off the axis), its rear object was left behind past the obstacle's
+        # end; not bent, those layouts went through (README, "Random layouts").
         three = len(config.object_radii) >= 3
         band = (g.r + 0.9 * g.s_max, (2.5 if three else 3.0) * g.r + g.eps)
         clear = big + g.plan_clear

@@ -133,6 +133,14 @@ def test_beside_a_box_that_walls_the_corridor_the_path_keeps_the_rows_width() ->
         assert near >= 0.14 + 1e-3  # the larger object passes it
 
 
+def _planned(smap: StaticMap, radii: tuple[float, ...]) -> tuple[tuple[float, float], ...]:
+    """The path a leader pushing objects of these radii plans on ``smap``."""
+    cfg = replace(config(smap), object_radii=radii)
+    c = LeaderController()
+    s, _, _ = c.step(c.initial_state(cfg), packet(neighbours=HEADS), cfg)
+    return s.path
+
+
 def test_past_a_box_it_ran_next_to_a_three_object_chain_ramps_back_over_its_length() -> None:
     # As in three-objects-hug (random8-19-three), a box on the left whose face
     # is 0.275 m off the axis: with a 0.5 m ramp back the 0.92 m chain bent
@@ -143,12 +151,10 @@ def test_past_a_box_it_ran_next_to_a_three_object_chain_ramps_back_over_its_leng
     smap = StaticMap(size=(7.0, 2.0), obstacles=(box,), goal=(6.3, 1.0), goal_radius=0.4)
     ends = {}
     for radii in ((0.14, 0.12), (0.14, 0.12, 0.10)):
-        cfg = replace(config(smap), object_radii=radii)
-        c = LeaderController()
-        s, _, _ = c.step(c.initial_state(cfg), packet(neighbours=HEADS), cfg)
-        bent = [p for p in s.path if p[1] > 1.0 + 1e-6]
-        assert bent and all(3.1 - 1e-6 <= p[0] <= 3.9 + 1e-6 for p in bent), s.path
-        back = [p for p in s.path if p[0] > 3.9 + 1e-6]
+        path = _planned(smap, radii)
+        bent = [p for p in path if p[1] > 1.0 + 1e-6]
+        assert bent and all(3.1 - 1e-6 <= p[0] <= 3.9 + 1e-6 for p in bent), path
+        back = [p for p in path if p[0] > 3.9 + 1e-6]
         assert math.isclose(back[0][1], 1.0)
         ends[len(radii)] = back[0][0] - 3.9
     assert math.isclose(ends[2], 0.5)
@@ -161,17 +167,13 @@ def test_a_three_object_chain_runs_next_to_a_box_only_if_it_takes_half_a_slot() 
     # ahead, its face 0.32 m off the axis (the slot's guider would overlap it
     # by 3 cm). Two objects run next to it; a chain of three goes straight
     # (bent 0.16 m towards it, its rear object slid onto the face and was
-    # left behind past the box's end). With the face 0.28 m off (5 cm of
+    # left behind past the box's end). With the face 0.28 m off (7 cm of
     # overlap, more than r/2) both run next to it.
     for face, three_bends in ((0.68, False), (0.72, True)):
         box = _centred_box(3.72, face - 0.265, 0.63, 0.53)
         smap = StaticMap(size=(7.0, 2.0), obstacles=(box,), goal=(6.3, 1.0), goal_radius=0.4)
-        bent = {}
-        for radii in ((0.14, 0.12), (0.14, 0.12, 0.10)):
-            cfg = replace(config(smap), object_radii=radii)
-            c = LeaderController()
-            s, _, _ = c.step(c.initial_state(cfg), packet(neighbours=HEADS), cfg)
-            bent[len(radii)] = any(p[1] < 0.9 for p in s.path)
+        bent = {len(radii): any(p[1] < 0.9 for p in _planned(smap, radii))
+                for radii in ((0.14, 0.12), (0.14, 0.12, 0.10))}
         assert bent == {2: True, 3: three_bends}, (face, bent)
 
 
