@@ -2,7 +2,8 @@
 
 Each scenario test is a whole simulation (5-75 s of wall time). A module
 that has such runs says which with a function ``sim_cases(items)``: the
-runs its selected test items need, each with a rough wall-time weight.
+runs its selected test items need, each with a weight (roughly its
+simulated time).
 The first module fixture that needs a run calls :func:`prefetch`, which
 starts every selected module's runs in one pool, the heaviest first: a
 pool per module would leave a core idle while each module's last run

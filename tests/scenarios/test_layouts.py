@@ -31,7 +31,7 @@ NAMES = {
     "alternating-three-small": 537,
     "alternating-close": 394,
     "alternating": 390,
-    "alternating-three-objects": 390,
+    "alternating-three-objects": 348,
     "box-left": 376,
     "slanted-tip": 344,
     "slanted": 277,
