@@ -50,6 +50,42 @@ def fault_key(run: str, robot_id: str) -> str:
     return f"{robot_prefix(run, robot_id)}/fault"
 
 
+def radio_key(run: str, robot_id: str) -> str:
+    """Hardware gateway to gateways: a robot's radio outbox, once per period.
+
+    In simulation the world carries the radio; on real robots the gateways do,
+    and each receiver keeps only senders within ``comm_range`` by tracker poses."""
+    return f"{robot_prefix(run, robot_id)}/radio"
+
+
+def all_radio(run: str) -> str:
+    return f"{run_prefix(run)}/robot/*/radio"
+
+
+def stats_key(run: str, robot_id: str) -> str:
+    """Queryable on an agent or gateway: its runtime and link statistics (JSON)."""
+    return f"{robot_prefix(run, robot_id)}/stats"
+
+
+def tracker_key(run: str, robot_id: str) -> str:
+    """Tracking system to gateways: one robot's pose (``robot_agent.hardware.tracker``).
+
+    Outside the robot's own prefix: the tracker, not the robot, publishes it."""
+    return f"{run_prefix(run)}/tracker/{_check(robot_id, 'robot id')}/pose"
+
+
+def all_tracker(run: str) -> str:
+    return f"{run_prefix(run)}/tracker/*/pose"
+
+
+def tracker_id_of(key: str) -> str | None:
+    """The robot id in a ``swarm/<run>/tracker/<id>/pose`` key, or None."""
+    parts = key.split("/")
+    if len(parts) == 5 and parts[0] == "swarm" and parts[2] == "tracker" and parts[4] == "pose":
+        return parts[3]
+    return None
+
+
 def all_acts(run: str) -> str:
     return f"{run_prefix(run)}/robot/*/act"
 

@@ -66,6 +66,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                    help="exit when this process is no longer the agent's parent (the launcher "
                         "passes its own PID)")
     p.add_argument("-v", "--verbose", action="store_true")
+    from robot_agent.gateway_link import add_hardware_arguments
+
+    add_hardware_arguments(p)
     return p.parse_args(argv)
 
 
@@ -74,6 +77,10 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
                         format=f"[{args.robot_id}] %(levelname)s %(message)s")
     log = logging.getLogger("robot_agent")
+    if args.hardware:
+        from robot_agent.gateway_link import gateway_main
+
+        return gateway_main(args)
     from robot_agent.zenoh_link import (
         DEFAULT_ENDPOINT,
         ZenohAgent,

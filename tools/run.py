@@ -104,6 +104,9 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
         help=argparse.SUPPRESS,
     )
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    from swarm_tools.hardware import add_hardware_arguments
+
+    add_hardware_arguments(p)
 
 
 def register(sub: Any) -> None:
@@ -370,6 +373,9 @@ def print_summary(summary: dict[str, Any], as_json: bool) -> None:
         f"{d['malformed']} malformed, {d['stale']} stale, {d['timeouts']} timeouts"
     )
     print(f"  trajectory_sha256: {summary['trajectory_sha256']}")
+    from swarm_tools.hardware import print_links
+
+    print_links(summary)
     if summary.get("record"):
         print(f"  record: {summary['record']}")
     if summary.get("plot"):
@@ -379,7 +385,9 @@ def print_summary(summary: dict[str, Any], as_json: bool) -> None:
 def cmd_run(args: argparse.Namespace) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(name)s: %(levelname)s %(message)s")
     try:
-        scenario = load_for_cli(args.scenario, args.set)
+        from swarm_tools.hardware import scenario_overrides
+
+        scenario = load_for_cli(args.scenario, scenario_overrides(args) + args.set)
         controllers_from_args(args.controller)
     except ScenarioError as exc:
         print(f"swarm run: {exc}", file=sys.stderr)
@@ -402,7 +410,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         options = LoopOptions(
             clock=args.clock, sinks=sinks, progress=progress, should_stop=stop.is_set
         )
-        if args.mode == "inproc":
+        if args.hardware:
+            from swarm_tools.hardware import run_hardware
+
+            summary = run_hardware(scenario, args, options, (run_dir / "logs") if run_dir else None)
+        elif args.mode == "inproc":
             summary = run_inproc_cli(scenario, args, options)
         else:
             summary = run_processes(

@@ -33,16 +33,20 @@ def serve(
     on_ready: Callable[[], None] | None = None,
     startup_timeout: float = STARTUP_TIMEOUT,
     monitor: bool = True,
+    tracker: Any = None,
 ) -> dict[str, Any]:
     """Run ``scenario`` for the agents that connect to ``session``.
 
     ``on_ready`` is called once the world answers config queries (the launcher
-    spawns the agents then). Returns the summary; raises StartupError if some
+    spawns the agents then). ``tracker`` (``world_server.tracker.TrackerOptions``)
+    makes the world publish every robot's pose on the tracker topic, as an
+    overhead camera would, for hardware runs. Returns the summary; raises StartupError if some
     robots never came alive.
     """
     drops = DropCounter("world")
     link = ZenohLink(session, run, agent_configs(scenario, run), scenario.robot_ids(), drops)
     state_pub = event_pub = listener = None
+    closing: list[Callable[[], None]] = []
     try:
         if monitor:
             from world_server import monitor as mon
@@ -60,6 +64,20 @@ def serve(
                     state_pub.put(mon.encode_state(frame))  # type: ignore[union-attr]
 
             options.monitor = publish
+        if tracker is not None:
+            from world_server.tracker import TrackerPublisher
+
+            tpub = TrackerPublisher(session, run, list(scenario.robot_ids()), scenario.seed,
+                                    scenario.dt, tracker)
+            closing.append(tpub.close)
+            inner = options.monitor
+
+            def publish_tracked(frame: TickFrame) -> None:
+                tpub.tick(frame)
+                if inner is not None:
+                    inner(frame)
+
+            options.monitor = publish_tracked
         if on_ready:
             on_ready()
         missing = link.wait_for_robots(startup_timeout, options.should_stop)
@@ -77,6 +95,8 @@ def serve(
                                                                     "reason": summary["reason"]}))
         return summary
     finally:
+        for close in closing:
+            close()
         for entity in (listener, state_pub, event_pub):
             if entity is not None:
                 entity.undeclare()

@@ -10,8 +10,9 @@ from pathlib import Path
 import robot_agent
 
 PACKAGE = Path(robot_agent.__file__).parent
-#: The transport may use Zenoh; nothing else in robot_agent (main.py goes through it).
-TRANSPORT = {"zenoh_link.py"}
+#: The transports may use Zenoh (the simulated robot's and the hardware gateway's);
+#: nothing else in robot_agent (main.py goes through them).
+TRANSPORT = {"zenoh_link.py", "gateway_link.py"}
 
 
 def imported_modules(path: Path) -> set[str]:

@@ -1,0 +1,133 @@
+"""``swarm run SCENARIO --hardware emulated-epuck|emulated-pipuck``: the world,
+one robot emulator and one hardware gateway per robot, on the wall clock.
+
+The world runs in realtime and publishes the tracker topic; each emulator is
+its robot's body in the world and its firmware on a pty (e-puck, advanced
+sercom) or a fake I2C bus (Pi-puck); each gateway is ``robot-agent
+--hardware`` on that port, the same controller as in simulation. No gateway
+subscribes to a sense key. The summary gains each robot's link statistics.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from robot_agent.hardware.calibration import load_calibration
+from robot_agent.hardware.models import HARDWARE_MODEL
+from world_server.loop import LoopOptions
+from world_server.scenario import Scenario
+
+KINDS = {"emulated-epuck": "epuck", "emulated-pipuck": "pipuck"}
+
+
+def add_hardware_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--hardware", choices=sorted(KINDS),
+                   help="run every robot as an emulated robot behind a hardware gateway "
+                        "(realtime; docs/hardware.md)")
+    p.add_argument("--emulator-arg", action="append", default=[], metavar="ARG",
+                   help="pass ARG to every robot emulator (e.g. --emulator-arg=--latency=0.03)")
+
+
+def scenario_overrides(args: argparse.Namespace) -> list[str]:
+    """``--set`` items a hardware run needs: the world's ring on the robot's sensor directions."""
+    if not getattr(args, "hardware", None):
+        return []
+    cal = load_calibration(None, HARDWARE_MODEL[KINDS[args.hardware]])
+    return [f"robot.sensor_angles_deg=[{', '.join(str(a) for a in cal.sensor_angles_deg)}]"]
+
+
+class _Spawner:
+    def __init__(self, agents: Any) -> None:
+        self.agents = agents
+        self.procs: dict[str, subprocess.Popen[bytes]] = {}
+
+    def spawn(self, name: str, cmd: list[str], log: Path) -> None:
+        with open(log, "ab") as out:
+            self.procs[name] = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=out,
+                                                stderr=out, start_new_session=True)
+        # the launcher's own bookkeeping stops them all, whatever happens
+        self.agents.procs[name] = self.procs[name]
+
+
+def run_hardware(scenario: Scenario, args: argparse.Namespace, options: LoopOptions,
+                 logs: Path | None) -> dict[str, Any]:
+    import zenoh
+    from swarm_tools.run import AgentProcesses, free_tcp_port
+
+    from robot_agent import keys
+    from robot_agent.zenoh_link import make_config
+    from world_server.server import StartupError, serve
+    from world_server.tracker import TrackerOptions
+
+    kind = KINDS[args.hardware]
+    run = args.run_name or scenario.name
+    listen = args.listen or f"tcp/127.0.0.1:{free_tcp_port()}"
+    conf = make_config("router", listen=[listen], config_file=args.zenoh_config)
+    ep = listen.replace("0.0.0.0", "127.0.0.1")
+    if logs is None:
+        logs = Path(tempfile.mkdtemp(prefix=f"swarm-{scenario.name}-logs-"))
+    logs.mkdir(parents=True, exist_ok=True)
+    ports = Path(tempfile.mkdtemp(prefix="swarm-hw-"))
+    options.clock = "realtime"
+    agents = AgentProcesses()
+    sp = _Spawner(agents)
+    options.on_kill = agents.kill
+    me = str(os.getpid())
+    session = zenoh.open(conf)
+    stats: dict[str, Any] = {}
+    try:
+
+        def spawn_all() -> None:
+            for r in scenario.robots:
+                port = ports / (f"{r.id}.tty" if kind == "epuck" else f"{r.id}.i2c")
+                emu = [sys.executable, "-m", "robot_emulator.main", "--run", run, "--id", r.id,
+                       "--hardware", kind, "--connect", ep, "--exit-with-parent", me,
+                       "--seed", str(scenario.seed),
+                       "--pty" if kind == "epuck" else "--i2c-socket", str(port),
+                       *args.emulator_arg]
+                sp.spawn(f"emu-{r.id}", emu, logs / f"emu-{r.id}.log")
+                gw = [sys.executable, "-m", "robot_agent.main", "--run", run, "--id", r.id,
+                      "--hardware", kind, "--connect", ep, "--exit-with-parent", me]
+                gw += ["--port", str(port)] if kind == "epuck" else ["--i2c-bus", f"unix:{port}"]
+                sp.spawn(r.id, gw, logs / f"{r.id}.log")
+
+        try:
+            summary = serve(scenario, session, run, options, on_ready=spawn_all,
+                            tracker=TrackerOptions())
+        except StartupError as exc:
+            raise StartupError(f"{exc} (logs: {logs})") from None
+        for r in scenario.robots:
+            for reply in session.get(keys.stats_key(run, r.id), timeout=2.0):
+                if reply.ok is not None:
+                    stats[r.id] = json.loads(reply.ok.payload.to_bytes())
+    finally:
+        agents.stop_all()
+        session.close()
+    summary.update(
+        mode="processes", clock="realtime", hardware=args.hardware,
+        processes=len(sp.procs),
+        emulator_pids=[p.pid for n, p in sp.procs.items() if n.startswith("emu-")],
+        agent_pids=[p.pid for n, p in sp.procs.items() if not n.startswith("emu-")],
+        agent_exit_codes=agents.exit_codes(), logs=str(logs),
+        links={rid: s.get("link", {}) | {"stops": s.get("stops")} for rid, s in stats.items()},
+    )
+    return summary
+
+
+def print_links(summary: dict[str, Any]) -> None:
+    links = summary.get("links")
+    if not links:
+        return
+    print(f"  links ({summary.get('hardware')}): requests timeouts resyncs checksum-errors "
+          "skipped stops  sense-to-act p50/p99 ms")
+    for rid, s in links.items():
+        print(f"    {rid:>4}: {s.get('requests')} {s.get('timeouts')} {s.get('resyncs')} "
+              f"{s.get('checksum_errors')} {s.get('skipped')} {s.get('stops')}  "
+              f"{s.get('latency_ms_p50')}/{s.get('latency_ms_p99')}")
