@@ -81,6 +81,7 @@ class FakeI2CBusServer:
         self.sock.bind(path)
         self.sock.listen(2)
         self.on_first: list[object] = []
+        self._conns: list[socket.socket] = []
         threading.Thread(target=self._accept, daemon=True).start()
 
     def _accept(self) -> None:
@@ -89,6 +90,7 @@ class FakeI2CBusServer:
                 conn, _ = self.sock.accept()
             except OSError:
                 return
+            self._conns.append(conn)
             threading.Thread(target=self._serve, args=(conn,), daemon=True).start()
 
     def _serve(self, conn: socket.socket) -> None:
@@ -124,7 +126,14 @@ class FakeI2CBusServer:
                     return
 
     def close(self) -> None:
+        """Close the bus and every open connection (the robot is gone)."""
         self.sock.close()
+        for c in self._conns:
+            try:
+                c.shutdown(socket.SHUT_RDWR)
+                c.close()
+            except OSError:
+                pass
         try:
             os.unlink(self.path)
         except OSError:

@@ -128,7 +128,7 @@ class SercomDriver:
     def _version(self) -> str | None:
         """ASCII ``V``: the two-line answer; the first line starts with ``v,``."""
         self._write(b"V\n")
-        end = time.monotonic() + 1.0
+        end = time.monotonic() + max(0.2, 5.0 * self.reply_timeout)
         while time.monotonic() < end:
             line = self._readline(end - time.monotonic())
             if line.startswith(b"v,"):
