@@ -31,6 +31,10 @@ def add_hardware_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--hardware", choices=sorted(KINDS),
                    help="run every robot as an emulated robot behind a hardware gateway "
                         "(realtime; docs/hardware.md)")
+    p.add_argument("--tracker-noise", type=float, nargs=2, metavar=("XY", "THETA"),
+                   default=None, help="tracker pose noise std, m and rad (default 0.001 0.01)")
+    p.add_argument("--tracker-latency", type=float, default=None, metavar="S",
+                   help="tracker latency, s (default 0.05)")
     p.add_argument("--emulator-arg", action="append", default=[], metavar="ARG",
                    help="pass ARG to every robot emulator (e.g. --emulator-arg=--latency=0.03)")
 
@@ -64,8 +68,6 @@ def run_hardware(scenario: Scenario, args: argparse.Namespace, options: LoopOpti
     from robot_agent import keys
     from robot_agent.zenoh_link import make_config
     from world_server.server import StartupError, serve
-    from world_server.tracker import TrackerOptions
-
     kind = KINDS[args.hardware]
     run = args.run_name or scenario.name
     listen = args.listen or f"tcp/127.0.0.1:{free_tcp_port()}"
@@ -100,7 +102,7 @@ def run_hardware(scenario: Scenario, args: argparse.Namespace, options: LoopOpti
 
         try:
             summary = serve(scenario, session, run, options, on_ready=spawn_all,
-                            tracker=TrackerOptions())
+                            tracker=tracker_options(args))
         except StartupError as exc:
             raise StartupError(f"{exc} (logs: {logs})") from None
         for r in scenario.robots:
@@ -119,6 +121,17 @@ def run_hardware(scenario: Scenario, args: argparse.Namespace, options: LoopOpti
         links={rid: s.get("link", {}) | {"stops": s.get("stops")} for rid, s in stats.items()},
     )
     return summary
+
+
+def tracker_options(args: argparse.Namespace) -> Any:
+    from world_server.tracker import TrackerOptions
+
+    opt = TrackerOptions()
+    if args.tracker_noise is not None:
+        opt = TrackerOptions(args.tracker_noise[0], args.tracker_noise[1], opt.latency)
+    if args.tracker_latency is not None:
+        opt = TrackerOptions(opt.noise_xy, opt.noise_theta, args.tracker_latency)
+    return opt
 
 
 def print_links(summary: dict[str, Any]) -> None:

@@ -74,6 +74,7 @@ class Gateway:
         self.tick = 0
         self.stopped_for: str | None = "starting"
         self.stops = 0
+        self.state = ""
 
     # ------------------------------------------------------------ from the transport
     def on_tracker(self, tp: TrackedPose) -> None:
@@ -162,6 +163,9 @@ class Gateway:
         self.driver.drive(left, right)
         self.driver.stats.latencies.append(self.clock.now() - reading.at)
         self.stopped_for = None
+        if act.state != self.state:
+            log.info("%s: t=%.2f s %s -> %s", self.robot_id, packet.time, self.state, act.state)
+            self.state = act.state
         return [dict(p) for p in act.outbox]
 
     def stats_dict(self) -> dict[str, object]:
