@@ -45,6 +45,10 @@ def config_key(run: str, robot_id: str) -> str:
     return f"{robot_prefix(run, robot_id)}/config"
 
 
+def all_configs(run: str) -> str:
+    return f"{run_prefix(run)}/robot/*/config"
+
+
 def fault_key(run: str, robot_id: str) -> str:
     """World to robot: fault injection (``{"kill": true}`` makes the agent SIGKILL itself)."""
     return f"{robot_prefix(run, robot_id)}/fault"

@@ -26,6 +26,7 @@ SUBCOMMAND_MODULES = (
     "compose",
     "scenarios",
     "layouts",
+    "hardware",
 )
 
 

@@ -1,5 +1,6 @@
 """``swarm run SCENARIO --hardware emulated-epuck|emulated-pipuck``: the world,
-one robot emulator and one hardware gateway per robot, on the wall clock.
+one robot emulator and one hardware gateway per robot, on the wall clock; and
+``swarm serve-config SCENARIO``: the robots' configurations for real robots.
 
 The world runs in realtime and publishes the tracker topic; each emulator is
 its robot's body in the world and its firmware on a pty (e-puck, advanced
@@ -144,3 +145,71 @@ def print_links(summary: dict[str, Any]) -> None:
         print(f"    {rid:>4}: {s.get('requests')} {s.get('timeouts')} {s.get('resyncs')} "
               f"{s.get('checksum_errors')} {s.get('skipped')} {s.get('stops')}  "
               f"{s.get('latency_ms_p50')}/{s.get('latency_ms_p99')}")
+
+
+# ---------------------------------------------------------------- swarm serve-config
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser(
+        "serve-config", help="answer real robots' gateways with their configuration",
+        description="Serve every robot's AgentConfig of SCENARIO (the leader's map, the "
+        "roster, the robot parameters) on the config queryable, as the world server does in "
+        "simulation, for gateways on real robots. Runs until Ctrl-C. docs/hardware.md.")
+    p.add_argument("scenario", help="a built-in scenario name or a path to a scenario TOML file")
+    p.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
+                   help="where the embedded router listens (default tcp/0.0.0.0:7447)")
+    p.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+                   help="join an existing Zenoh router as a client instead")
+    p.add_argument("--zenoh-config", metavar="FILE")
+    p.add_argument("--run", dest="run_name", help="run name (default: the scenario's name)")
+    p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
+    p.set_defaults(func=cmd_serve_config)
+
+
+def cmd_serve_config(args: argparse.Namespace) -> int:
+    import threading
+
+    import zenoh
+    from swarm_tools.run import load_for_cli
+
+    from robot_agent import keys
+    from robot_agent.protocol import encode_config
+    from robot_agent.zenoh_link import ZenohConfigError, install_stop_signals, make_config
+    from world_server.agentconfig import agent_configs
+    from world_server.scenario import ScenarioError
+
+    try:
+        scenario = load_for_cli(args.scenario, args.set)
+        if args.connect:
+            conf = make_config("client", connect=args.connect, config_file=args.zenoh_config)
+        else:
+            conf = make_config("router", listen=args.listen or ["tcp/0.0.0.0:7447"],
+                               config_file=args.zenoh_config)
+    except (ScenarioError, ZenohConfigError) as exc:
+        print(f"swarm serve-config: {exc}", file=sys.stderr)
+        return 2
+    run = args.run_name or scenario.name
+    data = {rid: encode_config(c) for rid, c in agent_configs(scenario, run).items()}
+    served: dict[str, int] = {}
+    lock = threading.Lock()
+
+    def on_query(query: zenoh.Query) -> None:
+        rid = keys.robot_id_of(str(query.key_expr)) or ""
+        if rid not in data:
+            query.reply_err(f"no robot {rid!r} in run {run!r}")
+            return
+        query.reply(query.key_expr, data[rid])
+        with lock:
+            served[rid] = served.get(rid, 0) + 1
+            if served[rid] == 1:
+                print(f"served {rid}'s configuration", file=sys.stderr)
+
+    stop = install_stop_signals()
+    with zenoh.open(conf) as session:
+        q = session.declare_queryable(keys.all_configs(run), on_query)
+        print(f"serving the configurations of {', '.join(data)} for run {run!r}; Ctrl-C to stop",
+              file=sys.stderr)
+        stop.wait()
+        q.undeclare()
+    return 0

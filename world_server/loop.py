@@ -49,6 +49,13 @@ ESCAPE_DIAMETERS = 3.0
 #: broken, not slow, and the world never waits for a robot known dead.
 ACT_TIMEOUT = 2.0
 
+#: Realtime: periods a robot's act may come after the tick's deadline and
+#: still count. Without it a world that runs behind (a loaded machine) collects
+#: right after sending, finds no act and keeps every robot's previous command:
+#: a robot told to stop drives on. Half a period costs nothing when every act
+#: is in (collect returns at once) and bounds the slip when one is missing.
+REALTIME_GRACE = 0.5
+
 
 class DropCounter:
     """Dropped packets by kind, logged once per kind."""
@@ -81,8 +88,9 @@ class RobotLink(Protocol):
 
     def collect(self, tick: int, wait_until: float | None) -> list[ActPacket | None]:
         """The act packets of tick ``tick`` per robot, ``None`` where none came.
-        ``wait_until`` (monotonic s): lockstep waits for every expected act up to
-        then; ``None``: take what has arrived (realtime)."""
+        ``wait_until`` (monotonic s): wait for every expected act up to then
+        (lockstep: ``act_timeout``; realtime: :data:`REALTIME_GRACE` past the
+        tick's deadline); ``None``: take what has arrived."""
         ...
 
     def kill(self, index: int) -> None:
@@ -242,7 +250,7 @@ class Simulation:
                     pause = next_deadline - time.monotonic()
                     if pause > 0:
                         time.sleep(pause)
-                    acts = self.link.collect(tick, None)
+                    acts = self.link.collect(tick, time.monotonic() + REALTIME_GRACE * dt)
                 else:
                     acts = self.link.collect(tick, time.monotonic() + opt.act_timeout)
                 for i in range(n):
