@@ -22,6 +22,7 @@ the radio's reach (``comm_range``) and, for the leader only, its pose.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 from typing import Any
 
@@ -66,22 +67,43 @@ def decode_pose(data: bytes) -> TrackedPose:
     return TrackedPose(rid, vals[0], Pose(vals[1], vals[2], vals[3]))
 
 
+#: Tracker frames averaged per robot. A camera's frame-to-frame jitter in
+#: position reads, to a controller, as motion: at 20 Hz, 1 mm of jitter is
+#: 2 cm/s. Measured on paper-epuck-experiment against emulators: with 1 mm
+#: of noise and no averaging the first guider never finished following in
+#: contact (G3, 40 s); averaging 5 frames halves the jitter for 0.1 s of lag.
+SMOOTHING = 5
+
+
 class TrackerView:
-    """The latest tracked pose of every robot, as one robot's gateway sees them.
+    """The latest tracked poses of every robot, as one robot's gateway sees them:
+    each robot's pose is the mean of its last ``smoothing`` frames.
 
     ``update`` is called from the transport's thread with the receive time on
     the gateway's monotonic clock; the queries are called from the period.
     """
 
-    def __init__(self, robot_id: str, neighbour_range: float, comm_range: float) -> None:
+    def __init__(self, robot_id: str, neighbour_range: float, comm_range: float,
+                 smoothing: int = SMOOTHING) -> None:
         self.robot_id = robot_id
         self.neighbour_range = neighbour_range
         self.comm_range = comm_range
+        self.smoothing = max(1, smoothing)
         self._poses: dict[str, tuple[float, Pose]] = {}
+        self._frames: dict[str, deque[Pose]] = {}
         self.received = 0
 
     def update(self, tp: TrackedPose, now: float) -> None:
-        self._poses[tp.id] = (now, tp.pose)
+        frames = self._frames.setdefault(tp.id, deque(maxlen=self.smoothing))
+        frames.append(tp.pose)
+        if len(frames) == 1:
+            pose = tp.pose
+        else:
+            k = len(frames)
+            pose = Pose(sum(p.x for p in frames) / k, sum(p.y for p in frames) / k,
+                        math.atan2(sum(math.sin(p.theta) for p in frames),
+                                   sum(math.cos(p.theta) for p in frames)))
+        self._poses[tp.id] = (now, pose)
         self.received += 1
 
     def own(self, now: float, timeout: float) -> Pose | None:
