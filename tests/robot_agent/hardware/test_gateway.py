@@ -165,3 +165,14 @@ def test_the_gateway_runs_the_simulations_controller_classes_and_configuration()
     src = open(gl.__file__).read()
     assert "load_controller(args.controller, config)" in src
     assert "sense_key" not in src  # the gateway never listens to the world's senses
+
+
+def test_tracker_frames_are_averaged() -> None:
+    from robot_agent.hardware.tracker import TrackerView
+
+    tv = TrackerView("G1", 0.5, 0.25, smoothing=2)
+    tv.update(TrackedPose("G1", 0.0, Pose(0.0, 0.0, 3.1)), 0.0)
+    tv.update(TrackedPose("G1", 0.1, Pose(0.002, 0.0, -3.1)), 0.1)
+    p = tv.own(0.1, 0.25)
+    assert p is not None and math.isclose(p.x, 0.001)
+    assert abs(abs(p.theta) - math.pi) < 1e-9  # the mean across +-pi is pi, not 0
