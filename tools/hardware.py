@@ -111,6 +111,10 @@ def run_hardware(scenario: Scenario, args: argparse.Namespace, options: LoopOpti
                 if reply.ok is not None:
                     stats[r.id] = json.loads(reply.ok.payload.to_bytes())
     finally:
+        # the controllers first: each stops its robot while the robot still listens
+        gateways = AgentProcesses()
+        gateways.procs = {n: p for n, p in sp.procs.items() if not n.startswith("emu-")}
+        gateways.stop_all()
         agents.stop_all()
         session.close()
     summary.update(

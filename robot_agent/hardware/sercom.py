@@ -102,15 +102,18 @@ class SercomDriver:
         got = bytearray()
         end = time.monotonic() + limit
         old = self.ser.timeout
-        self.ser.timeout = quiet
         try:
+            self.ser.timeout = quiet  # pyserial reconfigures the port: it can fail too
             while time.monotonic() < end:
                 chunk = self._read(256)
                 if not chunk:
                     break
                 got += chunk
-        finally:
             self.ser.timeout = old
+        except LinkError:
+            raise
+        except Exception as exc:
+            raise LinkError(f"{self.port}: {exc}: the serial link is gone") from None
         return bytes(got)
 
     def _readline(self, timeout: float) -> bytes:

@@ -59,6 +59,8 @@ def test_a_few_seconds_on_emulated_robots(kind: str) -> None:
     assert s["reason"] == "max_time", s["_stderr"][-2000:]
     assert s["robot_obstacle_contacts"] == 0
     check_links(s, kind)
+    # SIGTERM at the end: every gateway stops its robot and exits 0, then every emulator
+    assert set(s["agent_exit_codes"].values()) == {0}, s["agent_exit_codes"]
 
 
 def launch(tmp_path: Path, max_time: float) -> subprocess.Popen[str]:
