@@ -18,7 +18,7 @@ import struct
 import threading
 from functools import reduce
 
-from robot_agent.hardware.fakebus import I2C_M_RD, recv_exact
+from robot_agent.hardware.fakebus import I2C_M_RD
 from robot_emulator.sercom import Body
 
 log = logging.getLogger("robot_emulator")
@@ -94,16 +94,24 @@ class FakeI2CBusServer:
             threading.Thread(target=self._serve, args=(conn,), daemon=True).start()
 
     def _serve(self, conn: socket.socket) -> None:
-        with conn:
+        rf = conn.makefile("rb")  # buffered: one transfer is one read, not four recv calls
+
+        def take(n: int) -> bytes:
+            data = rf.read(n)
+            if data is None or len(data) < n:
+                raise ConnectionError("bus closed")
+            return bytes(data)
+
+        with conn, rf:
             while True:
                 try:
-                    n = recv_exact(conn, 1)[0]
+                    n = take(1)[0]
                     msgs = []
                     for _ in range(n):
-                        addr, flags, length = struct.unpack("<HHH", recv_exact(conn, 6))
-                        data = b"" if flags & I2C_M_RD else recv_exact(conn, length)
+                        addr, flags, length = struct.unpack("<HHH", take(6))
+                        data = b"" if flags & I2C_M_RD else take(length)
                         msgs.append((addr, flags, length, data))
-                except (ConnectionError, OSError):
+                except (ConnectionError, OSError, ValueError):
                     return
                 with self.lock:
                     self.fw.transfers += 1
