@@ -38,6 +38,8 @@ def add_hardware_arguments(p: argparse.ArgumentParser) -> None:
                    help="tracker latency, s (default 0.05)")
     p.add_argument("--emulator-arg", action="append", default=[], metavar="ARG",
                    help="pass ARG to every robot emulator (e.g. --emulator-arg=--latency=0.03)")
+    p.add_argument("--gateway-arg", action="append", default=[], metavar="ARG",
+                   help="pass ARG to every gateway (e.g. --gateway-arg=--tracker-timeout=0.5)")
 
 
 def scenario_overrides(args: argparse.Namespace) -> list[str]:
@@ -99,6 +101,7 @@ def run_hardware(scenario: Scenario, args: argparse.Namespace, options: LoopOpti
                 gw = [sys.executable, "-m", "robot_agent.main", "--run", run, "--id", r.id,
                       "--hardware", kind, "--connect", ep, "--exit-with-parent", me]
                 gw += ["--port", str(port)] if kind == "epuck" else ["--i2c-bus", f"unix:{port}"]
+                gw += args.gateway_arg
                 sp.spawn(r.id, gw, logs / f"{r.id}.log")
 
         try:
