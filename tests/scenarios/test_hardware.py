@@ -71,9 +71,10 @@ def launch(tmp_path: Path, max_time: float) -> subprocess.Popen[str]:
 
 
 def wait_alive(tmp_path: Path, robot: str) -> None:
+    """Until the robot's controller has stepped: the world is ticking (tracker poses come)."""
     log = tmp_path / "run" / "logs" / f"{robot}.log"
-    wait_for(lambda: log.exists() and "driving the robot" in log.read_text(), 90,
-             f"{robot}'s gateway to drive")
+    wait_for(lambda: log.exists() and " -> " in log.read_text(), 120,
+             f"{robot}'s controller to step")
 
 
 def test_an_emulator_killed_stops_its_gateway_and_the_run_goes_on(tmp_path: Path) -> None:
@@ -86,6 +87,7 @@ def test_an_emulator_killed_stops_its_gateway_and_the_run_goes_on(tmp_path: Path
     finally:
         if launcher.poll() is None:
             launcher.kill()
+    assert out.strip(), f"no summary; stderr:\n{err[-3000:]}"
     s = json.loads(out.strip().splitlines()[-1])
     assert s["reason"] == "max_time"  # the transport went on
     assert s["final_states"]["G6"] == "dead"
