@@ -27,16 +27,13 @@ from world_server.scenario import Scenario
 
 KINDS = {"emulated-epuck": "epuck", "emulated-pipuck": "pipuck"}
 
-#: s: the gateways' tracker timeout in emulated runs (0.25 s on real robots).
-EMULATED_TRACKER_TIMEOUT = 0.5
-
 
 def add_hardware_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--hardware", choices=sorted(KINDS),
                    help="run every robot as an emulated robot behind a hardware gateway "
                         "(realtime; docs/hardware.md)")
     p.add_argument("--tracker-noise", type=float, nargs=2, metavar=("XY", "THETA"),
-                   default=None, help="tracker pose noise std, m and rad (default 0.0005 0.005)")
+                   default=None, help="tracker pose noise std, m and rad (default 0.001 0.01)")
     p.add_argument("--tracker-latency", type=float, default=None, metavar="S",
                    help="tracker latency, s (default 0.05)")
     p.add_argument("--emulator-arg", action="append", default=[], metavar="ARG",
@@ -104,10 +101,6 @@ def run_hardware(scenario: Scenario, args: argparse.Namespace, options: LoopOpti
                 gw = [sys.executable, "-m", "robot_agent.main", "--run", run, "--id", r.id,
                       "--hardware", kind, "--connect", ep, "--exit-with-parent", me]
                 gw += ["--port", str(port)] if kind == "epuck" else ["--i2c-bus", f"unix:{port}"]
-                if not any(a.startswith("--tracker-timeout") for a in args.gateway_arg):
-                    # the emulated tracker is the world, on a machine shared with 16
-                    # robot processes: it stalls more often than a camera
-                    gw += ["--tracker-timeout", str(EMULATED_TRACKER_TIMEOUT)]
                 gw += args.gateway_arg
                 sp.spawn(r.id, gw, logs / f"{r.id}.log")
 

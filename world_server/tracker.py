@@ -28,12 +28,9 @@ SEED_OFFSET = 0x7AC4
 
 @dataclass(frozen=True, slots=True)
 class TrackerOptions:
-    noise_xy: float = 0.0005
-    """m: an overhead camera with ArUco tags over a 1.6 m tabletop, half a
-    millimetre frame to frame (with 1 mm, 5 frames averaged, the e-puck
-    experiment succeeded in 2 runs of 5 on emulated robots on a loaded
-    machine; docs/hardware.md)."""
-    noise_theta: float = 0.005
+    noise_xy: float = 0.001
+    """m: an overhead camera with ArUco tags on a tabletop, about a millimetre."""
+    noise_theta: float = 0.01
     """rad."""
     latency: float = 0.05
     """s: one camera frame at 20 Hz."""

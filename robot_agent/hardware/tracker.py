@@ -71,9 +71,8 @@ def decode_pose(data: bytes) -> TrackedPose:
 #: position reads, to a controller, as motion: at 20 Hz, 1 mm of jitter is
 #: 2 cm/s. Measured on paper-epuck-experiment against emulators: with 1 mm
 #: of noise and no averaging the first guider never finished following in
-#: contact (G3, 40 s); averaging 5 frames got it there (in 17 s, 11 s without
-#: noise) but its 0.1 s of lag slowed every lining-up. 3 frames: 0.05 s of lag.
-SMOOTHING = 3
+#: contact (G3, 40 s); averaging 5 frames halves the jitter for 0.1 s of lag.
+SMOOTHING = 5
 
 
 class TrackerView:
