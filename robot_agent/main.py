@@ -23,6 +23,9 @@ from robot_agent.runtime import WATCHDOG_PERIODS
 
 #: Seconds the agent gives its Zenoh cleanup before it exits regardless.
 EXIT_GRACE = 3.0
+#: Seconds an agent told to stop by a signal has for its cleanup: a launcher
+#: interrupted by Ctrl-C must be gone within 2 s, its agents with it.
+SIGNAL_EXIT_GRACE = 1.0
 
 
 def load_controller(spec: str | None, config: AgentConfig) -> Controller[Any]:
@@ -122,6 +125,8 @@ def main(argv: list[str] | None = None) -> int:
             log.debug("running as %s (%s)", config.robot_id, config.role)
             def stop_on_signal() -> None:
                 stop.wait()
+                # A step that never returns holds the agent's lock: leave regardless.
+                arm_exit_timer(SIGNAL_EXIT_GRACE)
                 agent.stop()
 
             # The watchdog loop ends when a signal sets `stop`.

@@ -34,6 +34,7 @@ from typing import Any
 from robot_agent.zenoh_link import ZenohConfigError
 from world_server.loop import LoopOptions, Progress
 from world_server.scenario import Scenario, ScenarioError, load_scenario
+from world_server.stopping import StopOnSignal
 
 log = logging.getLogger("swarm")
 
@@ -125,6 +126,8 @@ def parse_overrides(items: Sequence[str]) -> dict[str, object]:
             out[name] = tomllib.loads(f"v = {raw}")["v"]
         except tomllib.TOMLDecodeError:
             out[name] = raw
+        except RecursionError:
+            raise ScenarioError("--set", name, "value nested too deeply") from None
     return out
 
 
@@ -171,6 +174,7 @@ class AgentProcesses:
     def __init__(self) -> None:
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
         self._lock = threading.Lock()
+        _LAUNCHED.append(self)
 
     def spawn(
         self,
@@ -237,6 +241,17 @@ class AgentProcesses:
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
+
+
+_LAUNCHED: list[AgentProcesses] = []
+
+
+def kill_agents() -> None:
+    """SIGKILL every agent still running: the last act of a launcher that must leave now."""
+    for group in _LAUNCHED:
+        for proc in list(group.procs.values()):
+            if proc.poll() is None:
+                proc.kill()
 
 
 def run_dir_for(scenario: Scenario, out: str | None) -> Path:
@@ -363,7 +378,9 @@ def print_summary(summary: dict[str, Any], as_json: bool) -> None:
     )
     for o in summary["objects"]:
         esc = "  ESCAPED" if o["escaped"] else ""
-        print(f"  {o['id']}: {o['distance_to_goal']:.3f} m from the goal{esc}")
+        d = o["distance_to_goal"]
+        far = "an unknown distance" if d is None else f"{d:.3f} m"
+        print(f"  {o['id']}: {far} from the goal{esc}")
     d = summary["dropped_packets"]
     print(
         f"  robot-obstacle contacts: {summary['robot_obstacle_contacts']}   dropped packets: "
@@ -384,12 +401,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     except ScenarioError as exc:
         print(f"swarm run: {exc}", file=sys.stderr)
         return 2
-    stop = threading.Event()
+    with StopOnSignal("swarm run", before_exit=kill_agents) as stop:
+        return stop.leave_if_stopped(run_scenario(args, scenario, stop))
 
-    def on_signal(signum: int, frame: object) -> None:
-        stop.set()
 
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+def run_scenario(args: argparse.Namespace, scenario: Scenario, stop: StopOnSignal) -> int:
     run_dir = None if args.no_record else run_dir_for(scenario, args.out)
     if run_dir is not None:
         run_dir.mkdir(parents=True, exist_ok=True)
@@ -429,8 +445,6 @@ def cmd_run(args: argparse.Namespace) -> int:
                 s.close(summary or {"success": False, "reason": "crashed"})
             except Exception as exc:
                 print(f"swarm run: closing {type(s).__name__}: {exc}", file=sys.stderr)
-        for s, h in old.items():
-            signal.signal(s, h)
     summary["record"] = str(record) if record else None
     if record is not None and run_dir is not None:
         summary["plot"] = write_plot(record, run_dir / "trajectories.png")

@@ -266,6 +266,12 @@ class Simulation:
                 inboxes = world.deliver(outboxes)
                 rposes = world.robot_poses()
                 oposes = world.object_poses()
+                if not (np.isfinite(rposes).all() and np.isfinite(oposes).all()):
+                    # The loader's ranges should make this unreachable; if physics
+                    # still blows up, end the run rather than carry NaN into the summary.
+                    reason = "diverged"
+                    log.error("t=%.2f s: the physics diverged (non-finite poses)", world.time)
+                    break
                 self.hash.update(rposes, oposes)
                 ticks_run = tick + 1
                 self._check_escape(rposes, oposes)
@@ -317,7 +323,7 @@ class Simulation:
             "ticks": ticks,
             "robots": len(self.ids),
             "objects": [
-                {"id": oid, "distance_to_goal": round(float(dist[j]), 4),
+                {"id": oid, "distance_to_goal": _finite(round(float(dist[j]), 4)),
                  "escaped": bool(self.escaped[j])}
                 for j, oid in enumerate(w.object_ids)
             ],
@@ -328,6 +334,11 @@ class Simulation:
             "escape_distance_m": self.escape_distance,
             "final_states": dict(zip(self.ids, self.states, strict=True)),
         }
+
+
+def _finite(x: float) -> float | None:
+    """``x``, or ``None`` (JSON null) where it is NaN or infinite: a summary is always JSON."""
+    return x if math.isfinite(x) else None
 
 
 def make_runtimes(scenario: Scenario, controllers: Mapping[str, Any] | None = None

@@ -14,9 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import signal
 import sys
-import threading
 from pathlib import Path
 from typing import Any
 
@@ -63,9 +61,9 @@ def main(argv: list[str] | None = None) -> int:
     except ZenohConfigError as exc:
         print(f"world-server: {exc}", file=sys.stderr)
         return 2
-    stop = threading.Event()
-    for s in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(s, lambda *_: stop.set())
+    from world_server.stopping import StopOnSignal
+
+    stop = StopOnSignal("world-server").install()
     sinks: list[Any] = []
     if args.record:
         from world_server.recorder import McapRecorder
@@ -100,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
         ok = "SUCCESS" if summary["success"] else "FAILED"
         print(f"{scenario.name}: {ok} ({summary['reason']}) after {summary['sim_time_s']:.2f} s, "
               f"trajectory_sha256 {summary['trajectory_sha256']}")
-    return 0 if summary["success"] else 1
+    return stop.leave_if_stopped(0 if summary["success"] else 1)
 
 
 if __name__ == "__main__":

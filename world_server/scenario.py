@@ -203,6 +203,8 @@ def load_scenario_text(
     """
     try:
         data = tomllib.loads(text)
+    except RecursionError:
+        raise ScenarioError(source, "toml", "arrays or tables nested too deeply") from None
     except tomllib.TOMLDecodeError as exc:
         message = str(exc)
         if message.endswith("(at end of document)"):
@@ -323,6 +325,46 @@ _FAULT_KEYS = ("radio_loss", "sensor_noise", "kill")
 _KILL_KEYS = ("robot", "at")
 #: Defaults the format page gives for ``[world]``.
 WORLD_DEFAULTS = {"dt": 0.05, "physics_substeps": 10}
+#: The physical range of every numeric field, inclusive unless marked open,
+#: keyed by its path with array indices as ``[]``. A value outside is refused
+#: with the usual one line: the bounds are far beyond any robot, arena or run
+#: this project models, and far inside what the arithmetic survives (an object
+#: of 1e308 kg, a speed of 1e308 m/s or a range of 1e308 m turn poses and
+#: readings into NaN or overflow; 1e9 physics substeps hang inside one tick).
+LIMITS: dict[str, tuple[float, float, str]] = {
+    # path: (low, high, why); a low of 0.0 for a "positive" field stays open (> 0)
+    "max_time": (0.0, 1e6, "s; 11.6 simulated days"),
+    "seed": (0, 2**63 - 1, "a 64-bit TOML integer"),
+    "world.size": (0.0, 1000.0, "m; a hall, not a continent"),
+    "world.dt": (1e-4, 1.0, "s; 0.1 ms to 1 s control periods"),
+    "world.physics_substeps": (1, 1000, "steps per tick; 1000 is 100x the default"),
+    "goal.radius": (0.0, 1000.0, "m"),
+    "robot.radius": (1e-3, 5.0, "m; 1 mm to 5 m robots"),
+    "robot.max_speed": (0.0, 10.0, "m/s"),
+    "robot.max_turn_rate": (0.0, 100.0, "rad/s"),
+    "robot.max_accel": (0.0, 100.0, "m/s^2; 10 g"),
+    "robot.max_turn_accel": (0.0, 1000.0, "rad/s^2"),
+    "robot.sensing_range": (0.0, 100.0, "m from the surface"),
+    "robot.sensor_angles_deg[]": (-360.0, 360.0, "deg"),
+    "robot.neighbour_range": (0.0, 1000.0, "m"),
+    "robot.comm_range": (0.0, 1000.0, "m"),
+    "robot.margin": (0.0, 5.0, "m"),
+    "formation.heading": (-1000.0, 1000.0, "rad"),
+    "formation.guiders": (2, 500, "robots; one process each"),
+    "objects[].radius": (0.0, 100.0, "m"),
+    "objects[].mass": (1e-3, 1e4, "kg; a gram to ten tonnes"),
+    "obstacles[].box.size": (0.0, 1000.0, "m"),
+    "obstacles[].box.angle_deg": (-360.0, 360.0, "deg"),
+    "faults.sensor_noise": (0.0, 1.0, "m"),
+    "faults.kill[].at": (0.0, 1e6, "s"),
+}
+#: At most this many range sensors (one a degree): each reading travels in every
+#: sense packet, which must stay far below the 1 MB packet limit.
+MAX_SENSOR_ANGLES = 360
+#: At most this many ticks (``max_time / dt``): 10^8 ticks is a month of
+#: lockstep at this project's pace; more is a typo, not a run.
+MAX_TICKS = 10**8
+_INDEX = re.compile(r"\[\d+\]")
 #: Slack for obstacle vertices on the arena border: a rotated box computed
 #: with cos/sin may land 1e-17 m outside a wall it was meant to touch.
 _BORDER_TOLERANCE = 1e-9
@@ -405,6 +447,21 @@ class _Builder:
                 self.fail(f"{key}[{i}]", f"expected a table, got {_describe(item)}")
         return value
 
+    def within(self, value: object, path: str) -> None:
+        """Refuse a number (or a pair's numbers) outside the :data:`LIMITS` range of ``path``.
+
+        Values of the wrong type pass: the typed readers refuse those."""
+        limit = LIMITS.get(_INDEX.sub("[]", path))
+        if limit is None:
+            return
+        lo, hi, why = limit
+        for v in value if isinstance(value, list) else [value]:
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                continue
+            if not lo <= v <= hi:
+                low = f"> {lo:g}" if lo == 0.0 and isinstance(lo, float) else f">= {lo:g}"
+                self.fail(path, f"must be {low} and <= {hi:g} ({why}), got {v:g}")
+
     def number(self, value: object, path: str) -> float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             self.fail(path, f"expected a number, got {_describe(value)}")
@@ -444,26 +501,31 @@ class _Builder:
         self, table: Mapping[str, object], path: str, key: str,
         kind: str, default: object = _MISSING,
     ) -> Any:
-        """Read ``table[key]`` as ``kind`` (number, positive, int, str, pair)."""
+        """Read ``table[key]`` as ``kind`` (number, positive, int, str, pair),
+        within its :data:`LIMITS` range if it has one."""
         value = self.get(table, path, key, default is _MISSING)
         if value is _MISSING:
             return default
         where = _join(path, key)
+        out: Any
         if kind == "number":
-            return self.number(value, where)
-        if kind == "positive":
-            return self.positive(value, where)
-        if kind == "non_negative":
-            return self.non_negative(value, where)
-        if kind == "int":
-            return self.integer(value, where)
-        if kind == "pair":
-            return self.pair(value, where)
-        if kind == "str":
+            out = self.number(value, where)
+        elif kind == "positive":
+            out = self.positive(value, where)
+        elif kind == "non_negative":
+            out = self.non_negative(value, where)
+        elif kind == "int":
+            out = self.integer(value, where)
+        elif kind == "pair":
+            out = self.pair(value, where)
+        elif kind == "str":
             if not isinstance(value, str):
                 self.fail(where, f"expected a string, got {_describe(value)}")
             return value
-        raise ValueError(kind)  # pragma: no cover - programming error
+        else:
+            raise ValueError(kind)  # pragma: no cover - programming error
+        self.within(value, where)
+        return out
 
     # -- the file ----------------------------------------------------------
 
@@ -493,6 +555,12 @@ class _Builder:
         if size[0] <= 0 or size[1] <= 0:
             self.fail("world.size", f"width and height must be > 0, got {list(size)}")
         dt = self.field(world, "world", "dt", "positive", WORLD_DEFAULTS["dt"])
+        if max_time / dt > MAX_TICKS:
+            self.fail(
+                "max_time",
+                f"{max_time:g} s at dt = {dt:g} s is {max_time / dt:.3g} ticks, more than "
+                f"{MAX_TICKS:.0e}; shorten max_time or lengthen world.dt",
+            )
         substeps = self.field(
             world, "world", "physics_substeps", "int", WORLD_DEFAULTS["physics_substeps"]
         )
@@ -623,7 +691,12 @@ class _Builder:
                 self.fail(where, f"expected an array of numbers, got {_describe(raw)}")
             if not raw:
                 self.fail(where, "must list at least one sensor direction")
+            if len(raw) > MAX_SENSOR_ANGLES:
+                self.fail(where, f"at most {MAX_SENSOR_ANGLES} sensor directions (one a "
+                                 f"degree), got {len(raw)}")
             angles = tuple(self.number(a, f"{where}[{i}]") for i, a in enumerate(raw))
+            for i, a in enumerate(raw):
+                self.within(a, f"{where}[{i}]")
         return RobotParams(
             radius=values["radius"],
             max_speed=values["max_speed"],

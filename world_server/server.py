@@ -41,7 +41,8 @@ def serve(
     robots never came alive.
     """
     drops = DropCounter("world")
-    link = ZenohLink(session, run, agent_configs(scenario, run), scenario.robot_ids(), drops)
+    link = ZenohLink(session, run, agent_configs(scenario, run), scenario.robot_ids(), drops,
+                     options.should_stop)
     state_pub = event_pub = listener = None
     try:
         if monitor:

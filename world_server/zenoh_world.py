@@ -26,6 +26,7 @@ from robot_agent import keys
 from robot_agent.interfaces import AgentConfig
 from robot_agent.protocol import ActPacket, encode_config
 from world_server.loop import DropCounter, validate_act
+from world_server.stopping import POLL
 
 log = logging.getLogger("world_server")
 
@@ -34,8 +35,10 @@ class ZenohLink:
     """Sense out, acts back, over one Zenoh session. Thread-safe where it must be."""
 
     def __init__(self, session: zenoh.Session, run: str, configs: Mapping[str, AgentConfig],
-                 robot_ids: Sequence[str], drops: DropCounter) -> None:
+                 robot_ids: Sequence[str], drops: DropCounter,
+                 should_stop: Callable[[], bool] = lambda: False) -> None:
         self.session = session
+        self.should_stop = should_stop
         self.run = run
         self.ids = list(robot_ids)
         self.index = {rid: i for i, rid in enumerate(self.ids)}
@@ -138,9 +141,10 @@ class ZenohLink:
             if wait_until is not None:
                 while self._pending > 0:
                     left = wait_until - time.monotonic()
-                    if left <= 0:
+                    if left <= 0 or self.should_stop():
                         break
-                    self._cond.wait(left)
+                    # In slices: a signal must not wait for a silent robot's timeout.
+                    self._cond.wait(min(left, POLL))
             out = list(self._acts)
             self._tick = -1  # anything arriving now is stale
             return out

@@ -51,3 +51,34 @@ def constant(config: AgentConfig) -> Constant:
 
 def wander(config: AgentConfig) -> Wander:
     return Wander()
+
+
+@dataclass(frozen=True, slots=True)
+class Stuck:
+    """Wanders, then at tick 3 never returns (a minute's sleep): a tick that does not end.
+
+    Touches the file named by ``$SWARM_TEST_STUCK_MARK`` (if set) on entering it,
+    so a test can wait for the event instead of sleeping."""
+
+    def initial_state(self, config: AgentConfig) -> int:
+        return 0
+
+    def step(self, state: int, percept: SensePacket, config: AgentConfig
+             ) -> tuple[int, Command, Sequence[Payload]]:
+        if percept.tick == 3:
+            import os
+            import time
+
+            mark = os.environ.get("SWARM_TEST_STUCK_MARK")
+            if mark:
+                with open(mark, "a") as f:
+                    f.write(f"{config.robot_id}\n")
+            time.sleep(60.0)
+        return state + 1, Command(0.0, 0.0), ()
+
+    def state_name(self, state: int) -> str:
+        return "stuck"
+
+
+def stuck(config: AgentConfig) -> Stuck:
+    return Stuck()

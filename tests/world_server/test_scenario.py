@@ -457,7 +457,7 @@ BAD_CASES = [
     ("robot-outside-arena", BASE.replace("leader = [2.3, 1.0]", "leader = [1.0, 1.0]"),
      "formation.leader", "robot P would stand at (-0.500, 1.000), not inside"),
     ("huge-guiders", BASE.replace("guiders = 14", "guiders = 1000000000000"),
-     "formation.guiders", "longer than the arena"),
+     "formation.guiders", "<= 500"),
     ("negative-seed", top("seed = -1"), "seed", ">= 0"),
     ("bool-seed", top("seed = true"), "seed", "integer"),
     ("two-line-description", BASE.replace("row's lane", 'row\'s lane\\nmore'), "description",
