@@ -32,12 +32,17 @@ log = logging.getLogger("robot_agent")
 #: stops a robot well inside a body length at max speed.
 WATCHDOG_PERIODS = 5
 
-#: A sense packet more than this many ticks ahead of the last one is refused
-#: as stale: a forged far-future tick must not make the agent ignore the real
-#: world from then on. 200 periods (10 s at dt = 0.05 s) is far more than a
-#: realtime run skips. (Without access control anyone on the network can still
-#: forge the next tick; per-robot key prefixes are there for that.)
-MAX_TICK_JUMP = 200
+#: A sense packet may run ahead of the last one by this many ticks, plus one
+#: per period of wall time since that one. The world sends every tick, so a
+#: real stream only jumps after a silence (a cut link, a lockstep timeout), and
+#: the silence pays for the jump; a forged far-future tick that arrives among
+#: the real ones does not (it would make the agent drop every real packet).
+MAX_TICK_LEAD = 5
+#: After this many packets in a row, each below the last accepted tick and
+#: above the one before, the agent follows them: the stream it answered
+#: last was not the world's (a forged future tick that got through after a
+#: silence) or the world restarted. A forged tick costs at most this many acts.
+RESYNC_PACKETS = 2
 
 
 class Clock(Protocol):
@@ -86,6 +91,8 @@ class AgentRuntime:
         self.stats = RuntimeStats()
         self._last_sense_at: float | None = None
         self._tripped = False
+        self._behind: int | None = None
+        self._behind_run = 0
 
     def _drop(self, kind: str, detail: str) -> None:
         self.drops[kind] += 1
@@ -99,12 +106,9 @@ class AgentRuntime:
         except PacketError as exc:
             self._drop(exc.kind, exc.detail)
             return None
-        if percept.tick <= self.last_tick or (
-            self.last_tick >= 0 and percept.tick > self.last_tick + MAX_TICK_JUMP
-        ):
-            self._drop("stale", f"tick {percept.tick} after {self.last_tick}")
-            return None
         start = self.clock.now()
+        if not self._accept_tick(percept.tick, start):
+            return None
         try:
             state, cmd, outbox = self.controller.step(self.state, percept, self.config)
         except Exception:
@@ -142,6 +146,30 @@ class AgentRuntime:
             log.exception("%s: controller's answer cannot be sent at tick %d; commanding stop",
                           self.config.robot_id, percept.tick)
             return encode_act(ActPacket(self.config.robot_id, percept.tick, 0.0, 0.0, (), "error"))
+
+    def _accept_tick(self, tick: int, now: float) -> bool:
+        """Whether a packet of ``tick`` is the world's next one (see :data:`MAX_TICK_LEAD`
+        and :data:`RESYNC_PACKETS`); counts and drops it as ``stale`` if not."""
+        last = self.last_tick
+        if last < 0:
+            return True
+        if tick > last:
+            since = 0.0 if self._last_sense_at is None else max(0.0, now - self._last_sense_at)
+            if tick - last <= MAX_TICK_LEAD + since / self.config.dt:
+                self._behind = None
+                return True
+            self._drop("stale", f"tick {tick} after {last}, too far ahead for "
+                                f"{since * 1e3:.0f} ms of silence")
+            return False
+        run = self._behind_run + 1 if self._behind is not None and tick > self._behind else 1
+        self._behind, self._behind_run = tick, run
+        if run >= RESYNC_PACKETS:
+            log.warning("%s: the sense stream went back from tick %d to %d; following it",
+                        self.config.robot_id, last, tick)
+            self._behind = None
+            return True
+        self._drop("stale", f"tick {tick} after {last}")
+        return False
 
     def watchdog(self) -> bytes | None:
         """Call periodically. Returns a zero-velocity act packet once when the

@@ -14,7 +14,7 @@ from robot_agent.interfaces import (
     TeamMember,
 )
 from robot_agent.protocol import decode_act, encode_sense
-from robot_agent.runtime import MAX_TICK_JUMP, AgentRuntime
+from robot_agent.runtime import MAX_TICK_LEAD, AgentRuntime
 
 PARAMS = RobotParams(0.1, 0.25, 2.5, 0.5, 5.0, 0.15, (0.0, 1.57), 1.0, 0.6, 0.05)
 CONFIG = AgentConfig("t", "G1", "guider", 0.05, PARAMS, (TeamMember("G1", "guider", 1, 0),), ())
@@ -65,7 +65,7 @@ def test_garbage_duplicates_and_far_future_ticks_are_dropped_and_counted() -> No
     assert rt.on_sense(sense(3)) is not None
     assert rt.on_sense(sense(3)) is None
     assert rt.on_sense(sense(2)) is None
-    assert rt.on_sense(sense(3 + MAX_TICK_JUMP + 1)) is None
+    assert rt.on_sense(sense(3 + MAX_TICK_LEAD + 1)) is None
     assert rt.on_sense(sense(4)) is not None
     assert rt.drops == {"malformed": 1, "stale": 3}
     assert rt.state == 2
