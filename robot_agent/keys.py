@@ -50,8 +50,17 @@ def fault_key(run: str, robot_id: str) -> str:
     return f"{robot_prefix(run, robot_id)}/fault"
 
 
+def stats_key(run: str, robot_id: str) -> str:
+    """Queryable on the agent that answers its runtime statistics (JSON)."""
+    return f"{robot_prefix(run, robot_id)}/stats"
+
+
 def all_acts(run: str) -> str:
     return f"{run_prefix(run)}/robot/*/act"
+
+
+def all_configs(run: str) -> str:
+    return f"{run_prefix(run)}/robot/*/config"
 
 
 def all_alive(run: str) -> str:
@@ -84,3 +93,8 @@ def event_key(run: str) -> str:
 def control_key(run: str) -> str:
     """Launcher and world: run control (start, stop, kill requests)."""
     return f"{run_prefix(run)}/control"
+
+
+def monitor_keys(run: str) -> tuple[str, ...]:
+    """What a monitor (recorder, Foxglove bridge, ``swarm replay``) may subscribe to."""
+    return (status_key(run), state_key(run), event_key(run))

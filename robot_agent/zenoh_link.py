@@ -121,7 +121,7 @@ class ZenohAgent:
             express=True,
         )
         self._sub = session.declare_subscriber(keys.sense_key(run, rid), self._on_sample)
-        self._stats = session.declare_queryable(keys.robot_prefix(run, rid) + "/stats",
+        self._stats = session.declare_queryable(keys.stats_key(run, rid),
                                                 self._on_stats)
         self._fault = session.declare_subscriber(keys.fault_key(run, rid), self._on_fault)
         self._token = session.liveliness().declare_token(keys.alive_key(run, rid))

@@ -24,6 +24,7 @@ SUBCOMMAND_MODULES = (
     "replay",
     "router",
     "compose",
+    "secure",
     "scenarios",
     "layouts",
 )

@@ -42,6 +42,7 @@ def cmd_router(args: argparse.Namespace) -> int:
     stop = threading.Event()
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, lambda *_: stop.set())
+    zenoh.init_log_from_env_or("error")  # RUST_LOG=...access_control=trace: ACL denials
     try:
         session = zenoh.open(conf)
     except Exception as exc:

@@ -20,6 +20,7 @@ import datetime
 import json
 import logging
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -80,6 +81,17 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
         help="endpoint of the embedded router (default tcp/127.0.0.1:<free port>)",
     )
     p.add_argument("--zenoh-config", metavar="FILE", help="Zenoh config file (JSON5)")
+    p.add_argument(
+        "--secure",
+        action="store_true",
+        help="mutual TLS and per-robot access rules on the bus (fresh credentials per run; "
+        "see `swarm secure`)",
+    )
+    p.add_argument(
+        "--credentials",
+        metavar="DIR",
+        help="with --secure: the credentials `swarm secure` wrote there, not fresh ones",
+    )
     p.add_argument(
         "--set",
         action="append",
@@ -306,7 +318,17 @@ def run_processes(
 
     run = args.run_name or scenario.name
     specs = controllers_from_args(args.controller)
-    if args.connect:
+    agent_confs: dict[str, str] = {}
+    secure_dir = None
+    if args.secure:
+        from swarm_tools import secure
+
+        secure_dir, listen, router_conf, agent_confs = secure.local_run(
+            run, scenario.robot_ids(), args.listen, free_tcp_port(), args.credentials)
+        zenoh.init_log_from_env_or("error")  # RUST_LOG=...access_control=trace: the denials
+        conf = make_config("router", listen=[listen], config_file=str(router_conf))
+        agent_eps = [listen.replace("0.0.0.0", "127.0.0.1")]
+    elif args.connect:
         conf = make_config("client", connect=args.connect, config_file=args.zenoh_config)
         agent_eps = list(args.connect)
     else:
@@ -327,7 +349,7 @@ def run_processes(
                     run,
                     r.id,
                     agent_eps,
-                    args.zenoh_config,
+                    agent_confs.get(r.id, args.zenoh_config),
                     specs.get(r.id) or specs.get(r.role),
                     logs / f"{r.id}.log",
                 )
@@ -339,6 +361,8 @@ def run_processes(
     finally:
         agents.stop_all()
         session.close()
+        if secure_dir is not None:
+            shutil.rmtree(secure_dir, ignore_errors=True)
     summary.update(
         processes=len(agents.procs),
         agent_pids=agents.pids(),
@@ -398,6 +422,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     try:
         scenario = load_for_cli(args.scenario, args.set)
         controllers_from_args(args.controller)
+        from swarm_tools.secure import check_run_args
+
+        check_run_args(args)
     except ScenarioError as exc:
         print(f"swarm run: {exc}", file=sys.stderr)
         return 2

@@ -58,7 +58,7 @@ class ZenohLink:
                                       express=True)
             for rid in self.ids
         ]
-        self._queryable = session.declare_queryable(keys.run_prefix(run) + "/robot/*/config",
+        self._queryable = session.declare_queryable(keys.all_configs(run),
                                                     self._on_config)
         self._sub = session.declare_subscriber(keys.all_acts(run), self._on_act)
         self._live = session.liveliness().declare_subscriber(keys.all_alive(run), self._on_alive,
