@@ -68,6 +68,23 @@ def make_config(
     return conf
 
 
+def init_zenoh_log() -> None:
+    """With ``RUST_LOG`` set, show Zenoh's own log (the router's access-control
+    denials: ``RUST_LOG=zenoh::net::routing::interceptor::access_control=trace``) on
+    stderr. Zenoh writes it to file descriptor 1, so that descriptor becomes
+    stderr and Python's ``sys.stdout`` keeps the real standard output: a
+    ``--json`` summary stays the last line of stdout."""
+    if not os.environ.get("RUST_LOG"):
+        return
+    import sys
+
+    sys.stdout.flush()
+    real_stdout = os.dup(1)
+    os.dup2(2, 1)
+    sys.stdout = os.fdopen(real_stdout, "w", buffering=1)
+    zenoh.init_log_from_env_or("error")
+
+
 def open_session(conf: zenoh.Config, timeout: float,
                  give_up: Callable[[], bool] = lambda: False) -> zenoh.Session:
     """Open a session, retrying while no router answers, for up to ``timeout``

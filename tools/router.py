@@ -30,7 +30,7 @@ def register(sub: Any) -> None:
 def cmd_router(args: argparse.Namespace) -> int:
     import zenoh
 
-    from robot_agent.zenoh_link import ZenohConfigError, make_config
+    from robot_agent.zenoh_link import ZenohConfigError, init_zenoh_log, make_config
 
     listen = args.listen or ([] if args.zenoh_config else ["tcp/0.0.0.0:7447"])
     try:
@@ -42,7 +42,7 @@ def cmd_router(args: argparse.Namespace) -> int:
     stop = threading.Event()
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, lambda *_: stop.set())
-    zenoh.init_log_from_env_or("error")  # RUST_LOG=...access_control=trace: ACL denials
+    init_zenoh_log()
     try:
         session = zenoh.open(conf)
     except Exception as exc:

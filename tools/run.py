@@ -313,7 +313,7 @@ def run_processes(
 ) -> dict[str, Any]:
     import zenoh
 
-    from robot_agent.zenoh_link import make_config
+    from robot_agent.zenoh_link import init_zenoh_log, make_config
     from world_server.server import StartupError, serve
 
     run = args.run_name or scenario.name
@@ -325,7 +325,7 @@ def run_processes(
 
         secure_dir, listen, router_conf, agent_confs = secure.local_run(
             run, scenario.robot_ids(), args.listen, free_tcp_port(), args.credentials)
-        zenoh.init_log_from_env_or("error")  # RUST_LOG=...access_control=trace: the denials
+        init_zenoh_log()
         conf = make_config("router", listen=[listen], config_file=str(router_conf))
         agent_eps = [listen.replace("0.0.0.0", "127.0.0.1")]
     elif args.connect:
