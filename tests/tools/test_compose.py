@@ -1,10 +1,13 @@
-"""The Compose file: generated from the scenario, in step with the committed one."""
+"""The Compose file: generated from the scenario, in step with the committed ones, and
+within the Compose specification's vocabulary."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
 import yaml
+from swarm_tools.cli import build_parser
 from swarm_tools.compose import compose_yaml
 
 import robot_agent.main
@@ -12,23 +15,46 @@ import world_server.main
 from world_server.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[2]
+#: The keys of the Compose specification this generator uses, per level.
+TOP = {"services", "networks", "secrets", "volumes"}
+SERVICE = {"image", "build", "command", "depends_on", "volumes", "restart", "healthcheck",
+           "networks", "secrets"}
 
 
-def test_committed_compose_file_is_what_the_generator_writes() -> None:
+@pytest.mark.parametrize(("secure", "path"), [(False, "compose.paper-one-obstacle.yaml"),
+                                              (True, "compose.paper-one-obstacle.secure.yaml")])
+def test_committed_compose_file_is_what_the_generator_writes(secure: bool, path: str) -> None:
     sc = load_scenario("paper-one-obstacle")
-    text = compose_yaml(sc.name, list(sc.robot_ids()), "paper-one-obstacle", "swarm-transport")
-    assert (REPO / "deploy" / "compose.paper-one-obstacle.yaml").read_text() == text
+    text = compose_yaml(sc.name, list(sc.robot_ids()), "paper-one-obstacle", "swarm-transport",
+                        secure)
+    assert (REPO / "deploy" / path).read_text() == text
 
 
-def test_every_service_command_parses_with_the_real_parsers() -> None:
+@pytest.mark.parametrize("secure", [False, True], ids=["plain", "secure"])
+def test_every_service_command_parses_with_the_real_parsers(secure: bool) -> None:
     sc = load_scenario("paper-one-obstacle")
-    doc = yaml.safe_load(compose_yaml(sc.name, list(sc.robot_ids()), sc.name, "img"))
+    doc = yaml.safe_load(compose_yaml(sc.name, list(sc.robot_ids()), sc.name, "img", secure))
+    assert set(doc) <= TOP and "name" not in doc and "version" not in doc
     services = doc["services"]
-    assert set(services) == {"world", *(f"robot-{r.lower()}" for r in sc.robot_ids())}
+    assert set(services) == {"router", "world", *(f"robot-{r.lower()}" for r in sc.robot_ids())}
+    proto = "tls" if secure else "tcp"
+    for svc in services.values():
+        assert set(svc) <= SERVICE and svc["networks"] == ["swarm"]
+        for secret in svc.get("secrets", []):
+            assert secret in doc["secrets"]
+    assert doc["networks"]["swarm"]["internal"] is True
+    router = build_parser().parse_args(services["router"]["command"][1:])
+    assert router.listen == [f"{proto}/0.0.0.0:7447"]
+    assert services["router"]["healthcheck"]["test"][0] == "CMD"
     world = world_server.main.parse_args(services["world"]["command"][1:])
-    assert world.scenario == "paper-one-obstacle" and world.listen == ["tcp/0.0.0.0:7447"]
+    assert world.scenario == "paper-one-obstacle" and world.connect == [f"{proto}/router:7447"]
+    assert services["world"]["volumes"] == ["../runs:/runs"]
     for rid in sc.robot_ids():
         svc = services[f"robot-{rid.lower()}"]
-        assert svc["command"][0] == "robot-agent" and svc["depends_on"] == ["world"]
+        assert svc["command"][0] == "robot-agent"
+        assert svc["depends_on"] == {"router": {"condition": "service_healthy"}}
         args = robot_agent.main.parse_args(svc["command"][1:])
-        assert (args.run, args.robot_id, args.connect) == (sc.name, rid, ["tcp/world:7447"])
+        assert (args.run, args.robot_id, args.connect) == (sc.name, rid, [f"{proto}/router:7447"])
+        if secure:
+            assert args.zenoh_config == f"/run/secrets/{rid}.json5"
+            assert f"{rid}.key" in svc["secrets"]
