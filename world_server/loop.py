@@ -31,7 +31,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from robot_agent.protocol import ActPacket, PacketError, decode_act, encode_sense
-from robot_agent.runtime import AgentRuntime
+from robot_agent.runtime import WATCHDOG_PERIODS, AgentRuntime
 from world_server.scenario import Scenario
 from world_server.sink import Sink, TickFrame
 from world_server.trajhash import TrajectoryHash
@@ -217,6 +217,7 @@ class Simulation:
         outboxes: list[Sequence[Any]] = [()] * n
         commands = self._commands
         realtime = opt.clock == "realtime"
+        silent = [0] * n  # periods since each robot's last act
         wall0 = time.monotonic()
         next_progress = wall0
         next_deadline = wall0
@@ -252,12 +253,16 @@ class Simulation:
                         outboxes[i] = ()
                     elif act is None:
                         # Lockstep: a silent robot stops. Realtime: it keeps its
-                        # last command, as a real robot's motors would.
+                        # last command, as a real robot's motors would, until its
+                        # firmware's watchdog stops it (a cut link: the agent's own
+                        # stop command cannot get through either).
                         self.timeouts += 1
-                        if not realtime:
+                        silent[i] += 1
+                        if not realtime or silent[i] >= WATCHDOG_PERIODS:
                             commands[i] = 0.0
                         outboxes[i] = ()
                     else:
+                        silent[i] = 0
                         commands[i, 0] = act.v
                         commands[i, 1] = act.omega
                         outboxes[i] = act.outbox

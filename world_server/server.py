@@ -42,7 +42,7 @@ def serve(
     """
     drops = DropCounter("world")
     link = ZenohLink(session, run, agent_configs(scenario, run), scenario.robot_ids(), drops,
-                     options.should_stop)
+                     options.should_stop, realtime=options.clock == "realtime")
     state_pub = event_pub = listener = None
     try:
         if monitor:

@@ -36,7 +36,8 @@ class ZenohLink:
 
     def __init__(self, session: zenoh.Session, run: str, configs: Mapping[str, AgentConfig],
                  robot_ids: Sequence[str], drops: DropCounter,
-                 should_stop: Callable[[], bool] = lambda: False) -> None:
+                 should_stop: Callable[[], bool] = lambda: False, realtime: bool = False
+                 ) -> None:
         self.session = session
         self.should_stop = should_stop
         self.run = run
@@ -54,7 +55,11 @@ class ZenohLink:
         self._ever_alive: set[int] = set()
         self._pubs = [
             session.declare_publisher(keys.sense_key(run, rid),
-                                      congestion_control=zenoh.CongestionControl.BLOCK,
+                                      # Realtime: a cut link must not block the world's
+                                      # clock; a sense packet that cannot go is stale anyway.
+                                      congestion_control=(zenoh.CongestionControl.DROP
+                                                          if realtime else
+                                                          zenoh.CongestionControl.BLOCK),
                                       express=True)
             for rid in self.ids
         ]

@@ -1,0 +1,120 @@
+"""A robot host's link cut for 3 s in a realtime run (network-namespace hosts).
+
+The world (its router embedded) on one host, the 16 agents on another. A watcher
+on the world's host follows the run's state; at tick 100 the robots' link goes
+down for 3 s, then up. From the record: every cut-off robot stops (the firmware
+watchdog the world models in realtime: zero command after 5 silent periods)
+within 6 periods of the cut, the world counts the missed acts, and after the
+link returns every robot is heard (drives) again. The figures are printed.
+
+Lockstep under a cut: the world waits ``ACT_TIMEOUT`` (2 s) per tick for the
+silent robots, so a 3 s cut costs about two ticks of 2 s, never a hang (the
+Zenoh lease, 10 s, outlives the cut; a longer one loses the robots' liveliness
+and the world marks them dead, ``lost``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from swarm_tools.record import read_record
+
+from tests.scenarios.test_deploy import Hosts, can_make_netns
+from tests.support.procs import REPO, TEST_CONTROLLERS, env
+
+WATCHER = """
+import sys, msgpack, zenoh
+from robot_agent import keys
+from robot_agent.zenoh_link import make_config
+s = zenoh.open(make_config("client", connect=[sys.argv[1]]))
+last = [-1]
+def on(sample):
+    t = msgpack.unpackb(sample.payload.to_bytes())["tick"]
+    if last[0] < 100 <= t:
+        print("cut", t, flush=True)
+    last[0] = t
+sub = s.declare_subscriber(keys.state_key(sys.argv[2]), on)
+for line in sys.stdin:
+    print("at", last[0], flush=True)
+"""
+
+
+@pytest.mark.skipif(not can_make_netns(), reason="needs root and ip netns")
+def test_a_3_s_cut_stops_the_robots_and_they_are_heard_again(tmp_path: Path) -> None:
+    run, cut_s, dt = "partition", 3.0, 0.05
+    with Hosts(str(os.getpid() % 100000 + 1)) as hosts:
+        endpoint = f"tcp/{hosts.world_ip}:7447"
+        record = tmp_path / "record.mcap"
+        world = subprocess.Popen(
+            ["ip", "netns", "exec", hosts.world, sys.executable, "-m", "world_server.main",
+             "paper-one-obstacle", "--listen", endpoint, "--json", "--run", run,
+             "--clock", "realtime", "--record", str(record)],
+            stdout=subprocess.PIPE, stderr=open(tmp_path / "world.log", "w"),  # noqa: SIM115
+            text=True, cwd=REPO, env=env())
+        ids = ["L", "P", *[f"G{i}" for i in range(1, 15)]]
+        agents = [
+            subprocess.Popen(
+                ["ip", "netns", "exec", hosts.robots, sys.executable, "-m", "robot_agent.main",
+                 "--run", run, "--id", rid, "--connect", endpoint,
+                 "--controller", f"{TEST_CONTROLLERS}:wander"],
+                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=REPO, env=env())
+            for rid in ids
+        ]
+        watcher = subprocess.Popen(
+            ["ip", "netns", "exec", hosts.world, sys.executable, "-c", WATCHER, endpoint, run],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, cwd=REPO, env=env())
+        dev = f"{hosts.robots[:10]}b"
+        try:
+            assert watcher.stdout is not None and watcher.stdin is not None
+            line = watcher.stdout.readline()
+            assert line.startswith("cut"), line
+            subprocess.run(["ip", "netns", "exec", hosts.robots, "ip", "link", "set", dev,
+                            "down"], check=True)
+            cut_tick = int(line.split()[1])
+            time.sleep(cut_s)  # the cut itself: its length is the experiment
+            subprocess.run(["ip", "netns", "exec", hosts.robots, "ip", "link", "set", dev,
+                            "up"], check=True)
+            watcher.stdin.write("up\n")
+            watcher.stdin.flush()
+            up_tick = int(watcher.stdout.readline().split()[1])
+            time.sleep(5.0)  # let the run go on after the link is back
+            world.send_signal(signal.SIGINT)
+            out, _ = world.communicate(timeout=60)
+        finally:
+            for p in (watcher, world, *agents):
+                if p.poll() is None:
+                    p.send_signal(signal.SIGTERM)
+            for p in (watcher, world, *agents):
+                try:
+                    p.wait(timeout=20)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+    summary = json.loads(out.strip().splitlines()[-1])
+    rec = read_record(record)
+    ticks = list(rec.ticks)
+    speeds = np.abs(rec.commands[:, :, 0]) + np.abs(rec.commands[:, :, 1])
+    cut_i = ticks.index(cut_tick)
+    # The held command runs on until the watchdog's zero; the acceleration limits
+    # then bring the robot to rest over a few more periods.
+    braking = next(i for i in range(cut_i + 1, len(ticks))
+                   if (speeds[i] < speeds[cut_i] - 1e-9).all())
+    stopped = next(i for i in range(cut_i, len(ticks)) if not speeds[i].any())
+    up_i = ticks.index(up_tick)
+    heard = next(i for i in range(up_i, len(ticks)) if speeds[i].all())
+    stop_periods, rest_periods = braking - cut_i, stopped - cut_i
+    recover_s = (heard - up_i) * dt
+    missed = summary["dropped_packets"]["timeouts"]
+    print(f"\ncut at tick {cut_tick}: every robot commanded to stop after {stop_periods} "
+          f"periods ({stop_periods * dt:.2f} s), at rest after {rest_periods}; {missed} missed "
+          f"acts; link up at tick {up_tick}, every robot driving again {recover_s:.2f} s later")
+    assert stop_periods <= 6
+    assert missed >= 16 * (cut_s / dt) * 0.8
+    assert recover_s < 5.0
