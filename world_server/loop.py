@@ -260,8 +260,13 @@ class Simulation:
                         silent[i] += 1
                         if not realtime or silent[i] >= WATCHDOG_PERIODS:
                             commands[i] = 0.0
+                        if realtime and silent[i] == WATCHDOG_PERIODS:
+                            self._event("watchdog", robot=self.ids[i], tick=tick)
                         outboxes[i] = ()
                     else:
+                        if realtime and silent[i] >= WATCHDOG_PERIODS:
+                            self._event("heard", robot=self.ids[i], tick=tick,
+                                        silent_ticks=silent[i])
                         silent[i] = 0
                         commands[i, 0] = act.v
                         commands[i, 1] = act.omega
