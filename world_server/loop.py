@@ -234,6 +234,12 @@ class Simulation:
                 for i in self.link.lost():
                     if self.alive[i]:
                         self._mark_dead(i, "lost")
+                if not any(self.alive):
+                    # Every controller is gone (a dead router takes every liveliness
+                    # token with it): nothing can move the objects any more.
+                    reason = "no_robot_left"
+                    log.error("t=%.2f s: no robot is left alive; ending the run", world.time)
+                    break
                 packets = world.sense(tick, inboxes)
                 alive = self.alive
                 out = [encode_sense(p) if alive[i] else None for i, p in enumerate(packets)]
