@@ -48,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     import zenoh
 
-    from robot_agent.zenoh_link import ZenohConfigError, make_config
+    from robot_agent.zenoh_link import ZenohConfigError, init_zenoh_log, make_config
     from world_server.loop import LoopOptions
     from world_server.server import StartupError, serve
 
@@ -64,6 +64,7 @@ def main(argv: list[str] | None = None) -> int:
     from world_server.stopping import StopOnSignal
 
     stop = StopOnSignal("world-server").install()
+    init_zenoh_log()  # with RUST_LOG set: Zenoh's log (an embedded router's denials) on stderr
     sinks: list[Any] = []
     if args.record:
         from world_server.recorder import McapRecorder
