@@ -16,6 +16,7 @@ HERE=$(cd "$(dirname "$0")" && pwd)
 REPO=$(dirname "$HERE")
 SWARM=${SWARM:-swarm}
 BUILD=${BUILD:-/var/tmp/swarm-build}
+PYTHON=${PYTHON:-python3}
 
 need() { command -v "$1" >/dev/null 2>&1; }
 if ! need podman || ! need podman-compose || ! need runc || ! need debootstrap; then
@@ -40,7 +41,8 @@ if ! podman image exists localhost/swarm-base:bookworm; then
 fi
 
 # The project's wheels and its dependencies', from whatever index this host's pip uses.
-python3 -m pip wheel -q -w "$HERE/wheels" "$REPO"
+"$PYTHON" -m pip wheel -q -w "$HERE/wheels" "$REPO"
+"$PYTHON" -m pip download -q -d "$HERE/wheels" "setuptools>=69" wheel  # the build backend
 podman build -f "$HERE/Dockerfile" --build-arg BASE=localhost/swarm-base:bookworm \
     --build-arg PIP_OPTS=--no-index -t swarm-transport "$REPO"
 

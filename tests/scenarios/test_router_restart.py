@@ -37,6 +37,7 @@ def test_a_router_restart_ends_or_continues_the_run_never_hangs(tmp_path: Path) 
     short.write_text((REPO / "world_server/scenarios/paper-one-obstacle.toml").read_text()
                      .replace("max_time = 600.0", "max_time = 20.0"))
     router = start_router(port, tmp_path / "router.log")
+    wait_for(lambda: "listening" in (tmp_path / "router.log").read_text(), 60, "the router")
     world = subprocess.Popen(
         [sys.executable, "-m", "world_server.main", str(short), "--connect", endpoint,
          "--json", "--run", run],
