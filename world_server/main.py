@@ -48,7 +48,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     import zenoh
 
-    from robot_agent.zenoh_link import ZenohConfigError, init_zenoh_log, make_config
+    from robot_agent.zenoh_link import (
+        ZenohConfigError,
+        init_zenoh_log,
+        make_config,
+        open_session,
+    )
     from world_server.loop import LoopOptions
     from world_server.server import StartupError, serve
 
@@ -76,7 +81,10 @@ def main(argv: list[str] | None = None) -> int:
         sinks.append(rec)
     summary: dict[str, Any] | None = None
     try:
-        session = zenoh.open(conf)
+        # A client may start before its router (Compose starts services in order,
+        # not once each is ready): keep trying, as the agents do.
+        session = (open_session(conf, args.startup_timeout, stop.is_set) if args.connect
+                   else zenoh.open(conf))
     except Exception as exc:
         print(f"world-server: cannot open a Zenoh session: {exc}", file=sys.stderr)
         return 1
