@@ -40,8 +40,11 @@ def test_podman_compose_runs_paper_one_obstacle(set_up: None, variant: str) -> N
     project = f"swarm{variant.replace('.', '-')}"
     cmd = ["podman-compose", "-p", project, "-f", compose]
     try:
-        subprocess.run([*cmd, "up", "--abort-on-container-exit"], cwd=DEPLOY,
-                       capture_output=True, timeout=3600)
+        # podman-compose 1.0.3's `up --abort-on-container-exit` did not return when the
+        # world exited (measured): start detached and wait for the world's container.
+        subprocess.run([*cmd, "up", "-d"], cwd=DEPLOY, capture_output=True, timeout=1200)
+        subprocess.run(["podman", "wait", f"{project}_world_1"], capture_output=True,
+                       timeout=3600)
         logs = subprocess.run(["podman", "logs", f"{project}_world_1"], capture_output=True,
                               text=True, timeout=60)
         listed = subprocess.run(["podman", "ps", "-a", "--filter", f"name={project}_",
