@@ -94,6 +94,10 @@ def all_acts(run: str) -> str:
     return f"{run_prefix(run)}/robot/*/act"
 
 
+def all_configs(run: str) -> str:
+    return f"{run_prefix(run)}/robot/*/config"
+
+
 def all_alive(run: str) -> str:
     return f"{run_prefix(run)}/robot/*/alive"
 
@@ -124,3 +128,8 @@ def event_key(run: str) -> str:
 def control_key(run: str) -> str:
     """Launcher and world: run control (start, stop, kill requests)."""
     return f"{run_prefix(run)}/control"
+
+
+def monitor_keys(run: str) -> tuple[str, ...]:
+    """What a monitor (recorder, Foxglove bridge, ``swarm replay``) may subscribe to."""
+    return (status_key(run), state_key(run), event_key(run))

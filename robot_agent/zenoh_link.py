@@ -68,6 +68,23 @@ def make_config(
     return conf
 
 
+def init_zenoh_log() -> None:
+    """With ``RUST_LOG`` set, show Zenoh's own log (the router's access-control
+    denials: ``RUST_LOG=zenoh::net::routing::interceptor::access_control=trace``) on
+    stderr. Zenoh writes it to file descriptor 1, so that descriptor becomes
+    stderr and Python's ``sys.stdout`` keeps the real standard output: a
+    ``--json`` summary stays the last line of stdout."""
+    if not os.environ.get("RUST_LOG"):
+        return
+    import sys
+
+    sys.stdout.flush()
+    real_stdout = os.dup(1)
+    os.dup2(2, 1)
+    sys.stdout = os.fdopen(real_stdout, "w", buffering=1)
+    zenoh.init_log_from_env_or("error")
+
+
 def open_session(conf: zenoh.Config, timeout: float,
                  give_up: Callable[[], bool] = lambda: False) -> zenoh.Session:
     """Open a session, retrying while no router answers, for up to ``timeout``
@@ -121,7 +138,7 @@ class ZenohAgent:
             express=True,
         )
         self._sub = session.declare_subscriber(keys.sense_key(run, rid), self._on_sample)
-        self._stats = session.declare_queryable(keys.robot_prefix(run, rid) + "/stats",
+        self._stats = session.declare_queryable(keys.stats_key(run, rid),
                                                 self._on_stats)
         self._fault = session.declare_subscriber(keys.fault_key(run, rid), self._on_fault)
         self._token = session.liveliness().declare_token(keys.alive_key(run, rid))

@@ -20,6 +20,7 @@ import datetime
 import json
 import logging
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -34,6 +35,7 @@ from typing import Any
 from robot_agent.zenoh_link import ZenohConfigError
 from world_server.loop import LoopOptions, Progress
 from world_server.scenario import Scenario, ScenarioError, load_scenario
+from world_server.stopping import StopOnSignal
 
 log = logging.getLogger("swarm")
 
@@ -79,6 +81,17 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
         help="endpoint of the embedded router (default tcp/127.0.0.1:<free port>)",
     )
     p.add_argument("--zenoh-config", metavar="FILE", help="Zenoh config file (JSON5)")
+    p.add_argument(
+        "--secure",
+        action="store_true",
+        help="mutual TLS and per-robot access rules on the bus (fresh credentials per run; "
+        "see `swarm secure`)",
+    )
+    p.add_argument(
+        "--credentials",
+        metavar="DIR",
+        help="with --secure: the credentials `swarm secure` wrote there, not fresh ones",
+    )
     p.add_argument(
         "--set",
         action="append",
@@ -128,6 +141,8 @@ def parse_overrides(items: Sequence[str]) -> dict[str, object]:
             out[name] = tomllib.loads(f"v = {raw}")["v"]
         except tomllib.TOMLDecodeError:
             out[name] = raw
+        except RecursionError:
+            raise ScenarioError("--set", name, "value nested too deeply") from None
     return out
 
 
@@ -174,6 +189,7 @@ class AgentProcesses:
     def __init__(self) -> None:
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
         self._lock = threading.Lock()
+        _LAUNCHED.append(self)
 
     def spawn(
         self,
@@ -242,6 +258,17 @@ class AgentProcesses:
                 p.wait()
 
 
+_LAUNCHED: list[AgentProcesses] = []
+
+
+def kill_agents() -> None:
+    """SIGKILL every agent still running: the last act of a launcher that must leave now."""
+    for group in _LAUNCHED:
+        for proc in list(group.procs.values()):
+            if proc.poll() is None:
+                proc.kill()
+
+
 def run_dir_for(scenario: Scenario, out: str | None) -> Path:
     if out:
         return Path(out)
@@ -289,12 +316,22 @@ def run_processes(
 ) -> dict[str, Any]:
     import zenoh
 
-    from robot_agent.zenoh_link import make_config
+    from robot_agent.zenoh_link import init_zenoh_log, make_config
     from world_server.server import StartupError, serve
 
     run = args.run_name or scenario.name
     specs = controllers_from_args(args.controller)
-    if args.connect:
+    agent_confs: dict[str, str] = {}
+    secure_dir = None
+    if args.secure:
+        from swarm_tools import secure
+
+        secure_dir, listen, router_conf, agent_confs = secure.local_run(
+            run, scenario.robot_ids(), args.listen, free_tcp_port(), args.credentials)
+        init_zenoh_log()
+        conf = make_config("router", listen=[listen], config_file=str(router_conf))
+        agent_eps = [listen.replace("0.0.0.0", "127.0.0.1")]
+    elif args.connect:
         conf = make_config("client", connect=args.connect, config_file=args.zenoh_config)
         agent_eps = list(args.connect)
     else:
@@ -315,7 +352,7 @@ def run_processes(
                     run,
                     r.id,
                     agent_eps,
-                    args.zenoh_config,
+                    agent_confs.get(r.id, args.zenoh_config),
                     specs.get(r.id) or specs.get(r.role),
                     logs / f"{r.id}.log",
                 )
@@ -327,6 +364,8 @@ def run_processes(
     finally:
         agents.stop_all()
         session.close()
+        if secure_dir is not None:
+            shutil.rmtree(secure_dir, ignore_errors=True)
     summary.update(
         processes=len(agents.procs),
         agent_pids=agents.pids(),
@@ -366,7 +405,9 @@ def print_summary(summary: dict[str, Any], as_json: bool) -> None:
     )
     for o in summary["objects"]:
         esc = "  ESCAPED" if o["escaped"] else ""
-        print(f"  {o['id']}: {o['distance_to_goal']:.3f} m from the goal{esc}")
+        d = o["distance_to_goal"]
+        far = "an unknown distance" if d is None else f"{d:.3f} m"
+        print(f"  {o['id']}: {far} from the goal{esc}")
     d = summary["dropped_packets"]
     print(
         f"  robot-obstacle contacts: {summary['robot_obstacle_contacts']}   dropped packets: "
@@ -389,15 +430,17 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         scenario = load_for_cli(args.scenario, scenario_overrides(args) + args.set)
         controllers_from_args(args.controller)
+        from swarm_tools.secure import check_run_args
+
+        check_run_args(args)
     except ScenarioError as exc:
         print(f"swarm run: {exc}", file=sys.stderr)
         return 2
-    stop = threading.Event()
+    with StopOnSignal("swarm run", before_exit=kill_agents) as stop:
+        return stop.leave_if_stopped(run_scenario(args, scenario, stop))
 
-    def on_signal(signum: int, frame: object) -> None:
-        stop.set()
 
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+def run_scenario(args: argparse.Namespace, scenario: Scenario, stop: StopOnSignal) -> int:
     run_dir = None if args.no_record else run_dir_for(scenario, args.out)
     if run_dir is not None:
         run_dir.mkdir(parents=True, exist_ok=True)
@@ -441,8 +484,6 @@ def cmd_run(args: argparse.Namespace) -> int:
                 s.close(summary or {"success": False, "reason": "crashed"})
             except Exception as exc:
                 print(f"swarm run: closing {type(s).__name__}: {exc}", file=sys.stderr)
-        for s, h in old.items():
-            signal.signal(s, h)
     summary["record"] = str(record) if record else None
     if record is not None and run_dir is not None:
         summary["plot"] = write_plot(record, run_dir / "trajectories.png")

@@ -31,7 +31,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from robot_agent.protocol import ActPacket, PacketError, decode_act, encode_sense
-from robot_agent.runtime import AgentRuntime
+from robot_agent.runtime import WATCHDOG_PERIODS, AgentRuntime
 from world_server.scenario import Scenario
 from world_server.sink import Sink, TickFrame
 from world_server.trajhash import TrajectoryHash
@@ -225,6 +225,7 @@ class Simulation:
         outboxes: list[Sequence[Any]] = [()] * n
         commands = self._commands
         realtime = opt.clock == "realtime"
+        silent = [0] * n  # periods since each robot's last act
         wall0 = time.monotonic()
         next_progress = wall0
         next_deadline = wall0
@@ -241,6 +242,12 @@ class Simulation:
                 for i in self.link.lost():
                     if self.alive[i]:
                         self._mark_dead(i, "lost")
+                if not any(self.alive):
+                    # Every controller is gone (a dead router takes every liveliness
+                    # token with it): nothing can move the objects any more.
+                    reason = "no_robot_left"
+                    log.error("t=%.2f s: no robot is left alive; ending the run", world.time)
+                    break
                 packets = world.sense(tick, inboxes)
                 alive = self.alive
                 out = [encode_sense(p) if alive[i] else None for i, p in enumerate(packets)]
@@ -260,12 +267,21 @@ class Simulation:
                         outboxes[i] = ()
                     elif act is None:
                         # Lockstep: a silent robot stops. Realtime: it keeps its
-                        # last command, as a real robot's motors would.
+                        # last command, as a real robot's motors would, until its
+                        # firmware's watchdog stops it (a cut link: the agent's own
+                        # stop command cannot get through either).
                         self.timeouts += 1
-                        if not realtime:
+                        silent[i] += 1
+                        if not realtime or silent[i] >= WATCHDOG_PERIODS:
                             commands[i] = 0.0
+                        if realtime and silent[i] == WATCHDOG_PERIODS:
+                            self._event("watchdog", robot=self.ids[i], tick=tick)
                         outboxes[i] = ()
                     else:
+                        if realtime and silent[i] >= WATCHDOG_PERIODS:
+                            self._event("heard", robot=self.ids[i], tick=tick,
+                                        silent_ticks=silent[i])
+                        silent[i] = 0
                         commands[i, 0] = act.v
                         commands[i, 1] = act.omega
                         outboxes[i] = act.outbox
@@ -274,6 +290,12 @@ class Simulation:
                 inboxes = world.deliver(outboxes)
                 rposes = world.robot_poses()
                 oposes = world.object_poses()
+                if not (np.isfinite(rposes).all() and np.isfinite(oposes).all()):
+                    # The loader's ranges should make this unreachable; if physics
+                    # still blows up, end the run rather than carry NaN into the summary.
+                    reason = "diverged"
+                    log.error("t=%.2f s: the physics diverged (non-finite poses)", world.time)
+                    break
                 self.hash.update(rposes, oposes)
                 ticks_run = tick + 1
                 self._check_escape(rposes, oposes)
@@ -325,7 +347,7 @@ class Simulation:
             "ticks": ticks,
             "robots": len(self.ids),
             "objects": [
-                {"id": oid, "distance_to_goal": round(float(dist[j]), 4),
+                {"id": oid, "distance_to_goal": _finite(round(float(dist[j]), 4)),
                  "escaped": bool(self.escaped[j])}
                 for j, oid in enumerate(w.object_ids)
             ],
@@ -336,6 +358,11 @@ class Simulation:
             "escape_distance_m": self.escape_distance,
             "final_states": dict(zip(self.ids, self.states, strict=True)),
         }
+
+
+def _finite(x: float) -> float | None:
+    """``x``, or ``None`` (JSON null) where it is NaN or infinite: a summary is always JSON."""
+    return x if math.isfinite(x) else None
 
 
 def make_runtimes(scenario: Scenario, controllers: Mapping[str, Any] | None = None

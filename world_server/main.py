@@ -14,9 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import signal
 import sys
-import threading
 from pathlib import Path
 from typing import Any
 
@@ -50,7 +48,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     import zenoh
 
-    from robot_agent.zenoh_link import ZenohConfigError, make_config
+    from robot_agent.zenoh_link import (
+        ZenohConfigError,
+        init_zenoh_log,
+        make_config,
+        open_session,
+    )
     from world_server.loop import LoopOptions
     from world_server.server import StartupError, serve
 
@@ -63,9 +66,10 @@ def main(argv: list[str] | None = None) -> int:
     except ZenohConfigError as exc:
         print(f"world-server: {exc}", file=sys.stderr)
         return 2
-    stop = threading.Event()
-    for s in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(s, lambda *_: stop.set())
+    from world_server.stopping import StopOnSignal
+
+    stop = StopOnSignal("world-server").install()
+    init_zenoh_log()  # with RUST_LOG set: Zenoh's log (an embedded router's denials) on stderr
     sinks: list[Any] = []
     if args.record:
         from world_server.recorder import McapRecorder
@@ -77,7 +81,10 @@ def main(argv: list[str] | None = None) -> int:
         sinks.append(rec)
     summary: dict[str, Any] | None = None
     try:
-        session = zenoh.open(conf)
+        # A client may start before its router (Compose starts services in order,
+        # not once each is ready): keep trying, as the agents do.
+        session = (open_session(conf, args.startup_timeout, stop.is_set) if args.connect
+                   else zenoh.open(conf))
     except Exception as exc:
         print(f"world-server: cannot open a Zenoh session: {exc}", file=sys.stderr)
         return 1
@@ -100,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
         ok = "SUCCESS" if summary["success"] else "FAILED"
         print(f"{scenario.name}: {ok} ({summary['reason']}) after {summary['sim_time_s']:.2f} s, "
               f"trajectory_sha256 {summary['trajectory_sha256']}")
-    return 0 if summary["success"] else 1
+    return stop.leave_if_stopped(0 if summary["success"] else 1)
 
 
 if __name__ == "__main__":

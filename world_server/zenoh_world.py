@@ -26,6 +26,7 @@ from robot_agent import keys
 from robot_agent.interfaces import AgentConfig
 from robot_agent.protocol import ActPacket, encode_config
 from world_server.loop import DropCounter, validate_act
+from world_server.stopping import POLL
 
 log = logging.getLogger("world_server")
 
@@ -34,8 +35,11 @@ class ZenohLink:
     """Sense out, acts back, over one Zenoh session. Thread-safe where it must be."""
 
     def __init__(self, session: zenoh.Session, run: str, configs: Mapping[str, AgentConfig],
-                 robot_ids: Sequence[str], drops: DropCounter) -> None:
+                 robot_ids: Sequence[str], drops: DropCounter,
+                 should_stop: Callable[[], bool] = lambda: False, realtime: bool = False
+                 ) -> None:
         self.session = session
+        self.should_stop = should_stop
         self.run = run
         self.ids = list(robot_ids)
         self.index = {rid: i for i, rid in enumerate(self.ids)}
@@ -51,11 +55,15 @@ class ZenohLink:
         self._ever_alive: set[int] = set()
         self._pubs = [
             session.declare_publisher(keys.sense_key(run, rid),
-                                      congestion_control=zenoh.CongestionControl.BLOCK,
+                                      # Realtime: a cut link must not block the world's
+                                      # clock; a sense packet that cannot go is stale anyway.
+                                      congestion_control=(zenoh.CongestionControl.DROP
+                                                          if realtime else
+                                                          zenoh.CongestionControl.BLOCK),
                                       express=True)
             for rid in self.ids
         ]
-        self._queryable = session.declare_queryable(keys.run_prefix(run) + "/robot/*/config",
+        self._queryable = session.declare_queryable(keys.all_configs(run),
                                                     self._on_config)
         self._sub = session.declare_subscriber(keys.all_acts(run), self._on_act)
         self._live = session.liveliness().declare_subscriber(keys.all_alive(run), self._on_alive,
@@ -138,9 +146,10 @@ class ZenohLink:
             if wait_until is not None:
                 while self._pending > 0:
                     left = wait_until - time.monotonic()
-                    if left <= 0:
+                    if left <= 0 or self.should_stop():
                         break
-                    self._cond.wait(left)
+                    # In slices: a signal must not wait for a silent robot's timeout.
+                    self._cond.wait(min(left, POLL))
             out = list(self._acts)
             self._tick = -1  # anything arriving now is stale
             return out
