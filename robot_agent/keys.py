@@ -94,10 +94,6 @@ def all_acts(run: str) -> str:
     return f"{run_prefix(run)}/robot/*/act"
 
 
-def all_configs(run: str) -> str:
-    return f"{run_prefix(run)}/robot/*/config"
-
-
 def all_alive(run: str) -> str:
     return f"{run_prefix(run)}/robot/*/alive"
 
