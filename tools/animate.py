@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 from PIL import Image
-from swarm_tools import draw
+from swarm_tools import draw, figures
 from swarm_tools.record import Record, load
 
 #: Longest animation the default speed aims for, wall seconds.
@@ -35,7 +35,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("record", help="run record (.mcap)")
     p.add_argument(
-        "-o", "--output", help="out.gif or out.mp4 (default: the record's path with .gif)"
+        "-o",
+        "--output",
+        help="out.gif or out.mp4 (default: <record>-animation.gif beside the record)",
     )
     p.add_argument("--fps", type=float, default=10.0, help="frames per second (default 10)")
     p.add_argument(
@@ -204,7 +206,11 @@ def run(args: argparse.Namespace) -> int:
             f"swarm animate: warning: {record.damage}; {record.n_ticks} ticks readable",
             file=sys.stderr,
         )
-    out = Path(args.output) if args.output else draw.default_output(args.record, ".gif")
+    out = (
+        Path(args.output)
+        if args.output
+        else figures.default_name(args.record, "animation", ".gif")
+    )
     if out.suffix.lower() not in (".gif", ".mp4"):
         print(f"swarm animate: {out}: the output must end in .gif or .mp4", file=sys.stderr)
         return 2

@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -61,10 +60,6 @@ def new_figure(width_in: float, height_in: float, dpi: int = DPI) -> Figure:
     fig = Figure(figsize=(width_in, height_in), dpi=dpi)
     FigureCanvasAgg(fig)
     return fig
-
-
-def save_png(fig: Figure, path: Path) -> None:
-    fig.savefig(str(path), format="png", dpi=fig.dpi, facecolor="white")
 
 
 def colours(record: Record) -> list[tuple[float, float, float]]:
@@ -507,7 +502,3 @@ def outcome(record: Record) -> str:
         return f"failed ({reason})" if reason else "failed"
     return "finished"
 
-
-def default_output(record_path: str | Path, suffix: str, tag: str = "") -> Path:
-    p = Path(record_path)
-    return p.with_name(p.stem + tag + suffix)

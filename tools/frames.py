@@ -1,4 +1,4 @@
-"""``swarm frames RECORD [--at T1 T2 ...] [-o PNG]``: snapshots of a run, a panel per time.
+"""``swarm frames RECORD [--at T1 T2 ...] [-o FILE]``: snapshots of a run, a panel per time.
 
 Each panel shows the robots as circles of their true radius, filled with
 their FSM state's colour and edged with their role's, labelled with their
@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-from swarm_tools import draw
+from swarm_tools import draw, figures
 from swarm_tools.record import Record, load
 
 #: Panels when no ``--at`` is given, spread evenly over the run.
@@ -26,8 +26,8 @@ PANEL_WIDTH_IN = 5.2
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "frames",
-        help="PNG of snapshots at chosen times",
-        description="One PNG with a panel per time: robots coloured by FSM state, objects, "
+        help="picture of snapshots at chosen times (PNG, PDF or SVG)",
+        description="One picture with a panel per time: robots coloured by FSM state, objects, "
         "obstacles, goal and the VEDF reference points p1, p2 of eq. (8).",
     )
     p.add_argument("record", help="run record (.mcap)")
@@ -45,7 +45,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="zoom each panel on the team (default) or show the whole arena",
     )
     p.add_argument(
-        "-o", "--output", help="PNG to write (default: the record's path with -frames.png)"
+        "-o",
+        "--output",
+        help="file to write; .png, .pdf or .svg chooses the format "
+        "(default: <record>-frames.png beside the record)",
     )
     p.set_defaults(func=run)
 
@@ -105,7 +108,8 @@ def render(record: Record, times: Sequence[float], out: Path, view: str = "team"
         li = record.roles.index("leader") if "leader" in record.roles else None
         lead = f", L: {record.states[i][li]}" if li is not None and record.states[i] else ""
         ax.set_title(
-            f"t = {record.times[i]:.2f} s (tick {int(record.ticks[i])}){lead}",
+            # A frame holds the poses after tick k's physics step, at (k + 1) dt.
+            f"t = {record.times[i]:.2f} s (end of tick {int(record.ticks[i])}){lead}",
             fontsize=9,
             loc="left",
         )
@@ -121,7 +125,7 @@ def render(record: Record, times: Sequence[float], out: Path, view: str = "team"
         title="fill: FSM state; edge: role",
         title_fontsize=8,
     )
-    draw.save_png(fig, out)
+    figures.save_figure(fig, out)
     return out
 
 
@@ -146,7 +150,12 @@ def run(args: argparse.Namespace) -> int:
             f"record (0 to {record.duration:.2f} s); drawing the nearest tick",
             file=sys.stderr,
         )
-    out = Path(args.output) if args.output else draw.default_output(args.record, ".png", "-frames")
+    out = Path(args.output) if args.output else figures.default_name(args.record, "frames")
+    try:
+        figures.figure_format(out)
+    except figures.FigureFormatError as exc:
+        print(f"swarm frames: {exc}", file=sys.stderr)
+        return 2
     try:
         render(record, times, out, args.view)
     except OSError as exc:

@@ -1,4 +1,4 @@
-"""``swarm plot RECORD [-o PNG]``: every trajectory of a run on the arena (the paper's Fig. 9)."""
+"""``swarm plot RECORD [-o FILE]``: every trajectory of a run on the arena (the paper's Fig. 9)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from pathlib import Path
 
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
-from swarm_tools import draw
+from swarm_tools import draw, figures
 from swarm_tools.record import Record, load
 
 from world_server.recorder import ROLE_COLOURS
@@ -19,12 +19,17 @@ WIDTH_IN = 12.0
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "plot",
-        help="PNG of every robot's and object's trajectory",
+        help="picture of every robot's and object's trajectory (PNG, PDF or SVG)",
         description="Draw the arena, obstacles, goal and every robot's and object's "
         "trajectory, coloured by role, with start (hollow) and end (filled) markers.",
     )
     p.add_argument("record", help="run record (.mcap)")
-    p.add_argument("-o", "--output", help="PNG to write (default: the record's path with .png)")
+    p.add_argument(
+        "-o",
+        "--output",
+        help="file to write; .png, .pdf or .svg chooses the format "
+        "(default: <record>-trajectories.png beside the record)",
+    )
     p.set_defaults(func=run)
 
 
@@ -131,7 +136,7 @@ def render(record: Record, out: Path) -> Path:
         f"({record.n_ticks} ticks), {draw.outcome(record)}",
         fontsize=10,
     )
-    draw.save_png(fig, out)
+    figures.save_figure(fig, out)
     return out
 
 
@@ -145,7 +150,12 @@ def run(args: argparse.Namespace) -> int:
             f"swarm plot: warning: {record.damage}; plotting the {record.n_ticks} readable ticks",
             file=sys.stderr,
         )
-    out = Path(args.output) if args.output else draw.default_output(args.record, ".png")
+    out = Path(args.output) if args.output else figures.default_name(args.record, "trajectories")
+    try:
+        figures.figure_format(out)
+    except figures.FigureFormatError as exc:
+        print(f"swarm plot: {exc}", file=sys.stderr)
+        return 2
     try:
         render(record, out)
     except OSError as exc:

@@ -49,7 +49,7 @@ def _not_blank(img: Image.Image) -> None:
 
 def test_plot_writes_a_png_next_to_the_record(record_path, record, capsys):
     assert swarm(["plot", str(record_path)]) == 0
-    out = record_path.with_suffix(".png")
+    out = record_path.with_name("demo-trajectories.png")
     assert capsys.readouterr().out.strip() == str(out)
     img = Image.open(out)
     assert img.format == "PNG"
@@ -137,7 +137,8 @@ def test_animate_gif_has_a_frame_per_sample(record_path, record, tmp_path):
 def test_animate_default_output_and_speed(record_path, record):
     assert animate.default_speed(record) == 1.0  # a short run plays in real time
     assert swarm(["animate", str(record_path), "--fps", "2"]) == 0
-    assert _n_frames(Image.open(record_path.with_suffix(".gif"))) == len(
+    gif = record_path.with_name(record_path.stem + "-animation.gif")
+    assert _n_frames(Image.open(gif)) == len(
         animate.frame_indices(record, 2, 1.0)
     )
 
@@ -158,3 +159,26 @@ def test_unknown_states_get_stable_colours():
     assert state_colour("Following_In_Contact") == STATE_COLOURS["following-in-contact"]
     assert state_colour("my-new-state") == state_colour("my-new-state")
     assert state_colour("my-new-state") not in STATE_COLOURS.values()
+
+
+@pytest.mark.parametrize("suffix", [".pdf", ".svg"])
+@pytest.mark.parametrize("tool", ["plot", "frames"])
+def test_vector_output_is_what_its_name_says(record_path, tmp_path, tool, suffix):
+    out = tmp_path / f"fig{suffix}"
+    args = [tool, str(record_path), "-o", str(out)]
+    if tool == "frames":
+        args += ["--at", "0", "8"]
+    assert swarm(args) == 0
+    data = out.read_bytes()
+    if suffix == ".pdf":
+        assert data.startswith(b"%PDF-")
+        assert b"/FontFile2" in data  # TrueType embedded (pdf.fonttype 42), not Type 3
+        assert b"/Type3" not in data
+    else:
+        assert data.lstrip().startswith(b"<?xml") and b"<svg" in data[:2000]
+
+
+def test_an_unknown_figure_suffix_is_refused(record_path, tmp_path, capsys):
+    assert swarm(["plot", str(record_path), "-o", str(tmp_path / "fig.jpeg")]) == 2
+    err = capsys.readouterr().err
+    assert ".pdf" in err and ".svg" in err and not (tmp_path / "fig.jpeg").exists()
