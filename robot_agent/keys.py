@@ -66,6 +66,16 @@ def robot_id_of(key: str) -> str | None:
     return None
 
 
+def world_alive_key(run: str) -> str:
+    """Liveliness token the world server (or gateway) holds while its run is on."""
+    return f"{run_prefix(run)}/world/alive"
+
+
+def world_end_key(run: str) -> str:
+    """World to agents: the run is over (msgpack ``{"reason": str, "success": bool}``)."""
+    return f"{run_prefix(run)}/world/end"
+
+
 def status_key(run: str) -> str:
     """World to monitors: progress once per tick (sim time, objects' distances)."""
     return f"{run_prefix(run)}/status"

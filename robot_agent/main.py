@@ -3,7 +3,9 @@
     robot-agent --run paper-one-obstacle --id G3 --connect tcp/10.0.0.5:7447
 
 The agent asks the world server (or a hardware gateway) for its configuration,
-then answers every sense packet with an act packet until SIGINT/SIGTERM.
+then answers every sense packet with an act packet until its world announces
+the end of the run, the world server goes away, or SIGINT/SIGTERM. Its last
+line says which. An id the run does not have is refused at once.
 """
 
 from __future__ import annotations
@@ -50,8 +52,10 @@ def load_controller(spec: str | None, config: AgentConfig) -> Controller[Any]:
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="robot-agent", description=__doc__.split("\n\n")[0])
-    p.add_argument("--run", required=True, help="run name (the scenario's name by default)")
-    p.add_argument("--id", required=True, dest="robot_id", help="robot id: L, P, G1, ...")
+    p.add_argument("--run", required=True,
+                   help="run name: the world's --run, which defaults to its scenario's name")
+    p.add_argument("--id", required=True, dest="robot_id",
+                   help="robot id: L, P, G1, ... (`swarm inspect SCENARIO` lists them)")
     p.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
                    help="Zenoh router endpoint (default tcp/127.0.0.1:7447)")
     p.add_argument("--zenoh-config", metavar="FILE", help="Zenoh config file (JSON5)")
@@ -76,6 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     log = logging.getLogger("robot_agent")
     from robot_agent.zenoh_link import (
         DEFAULT_ENDPOINT,
+        ConfigRefused,
         ZenohAgent,
         ZenohConfigError,
         fetch_config,
@@ -110,6 +115,9 @@ def main(argv: list[str] | None = None) -> int:
         try:
             config = fetch_config(session, args.run, args.robot_id, args.config_timeout,
                                   give_up)
+        except ConfigRefused as exc:
+            print(f"robot-agent: {exc}", file=sys.stderr)
+            return 2
         except (TimeoutError, RuntimeError) as exc:
             print(f"robot-agent: {exc}", file=sys.stderr)
             return 1
@@ -127,6 +135,7 @@ def main(argv: list[str] | None = None) -> int:
             # The watchdog loop ends when a signal sets `stop`.
             threading.Thread(target=stop_on_signal, daemon=True).start()
             agent.spin(parent=parent)
+            log.info("exiting: %s", agent.exit_reason or "stopped")
             arm_exit_timer()
         return 0
     finally:

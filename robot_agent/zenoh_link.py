@@ -32,9 +32,17 @@ log = logging.getLogger("robot_agent")
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 
+#: Seconds an agent waits, once its world's liveliness token is gone, for the
+#: world's end message to say why, before it leaves saying the world is gone.
+END_GRACE = 0.5
+
 
 class ZenohConfigError(Exception):
     """A Zenoh configuration the user gave cannot be used."""
+
+
+class ConfigRefused(RuntimeError):
+    """The world server answered, and refused this robot (unknown or duplicate id)."""
 
 
 def make_config(
@@ -97,6 +105,9 @@ def fetch_config(session: zenoh.Session, run: str, robot_id: str, timeout: float
                     return decode_config(reply.ok.payload.to_bytes())
                 except PacketError as exc:
                     raise RuntimeError(f"world server sent a bad config: {exc}") from None
+            if reply.err is not None:
+                raise ConfigRefused(f"the world server refused {robot_id!r}: "
+                                    f"{reply.err.payload.to_string()}")
         time.sleep(0.1)
     raise TimeoutError(f"no world server answered {key} in {timeout:.0f} s")
 
@@ -125,6 +136,13 @@ class ZenohAgent:
                                                 self._on_stats)
         self._fault = session.declare_subscriber(keys.fault_key(run, rid), self._on_fault)
         self._token = session.liveliness().declare_token(keys.alive_key(run, rid))
+        #: Why :meth:`spin` returned, for the agent's last line (None: not yet).
+        self.exit_reason: str | None = None
+        # An agent started by hand leaves with its world: on its end message, or
+        # when its liveliness token goes (a world that crashed or was killed).
+        self._end = session.declare_subscriber(keys.world_end_key(run), self._on_end)
+        self._world = session.liveliness().declare_subscriber(
+            keys.world_alive_key(run), self._on_world, history=True)
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
         # Step in the callback: one thread hop less per tick than queueing to the main thread.
@@ -134,6 +152,30 @@ class ZenohAgent:
             out = self.runtime.on_sense(sample.payload.to_bytes())
             if out is not None:
                 self._pub.put(out)
+
+    def _on_end(self, sample: zenoh.Sample) -> None:
+        try:
+            end = msgpack.unpackb(sample.payload.to_bytes())
+        except Exception:
+            end = {}
+        if not isinstance(end, dict):
+            end = {}
+        outcome = "success" if end.get("success") else str(end.get("reason", "no reason given"))
+        self._leave(f"the world of run {self.runtime.config.run!r} ended ({outcome})")
+
+    def _on_world(self, sample: zenoh.Sample) -> None:
+        if sample.kind == zenoh.SampleKind.DELETE:
+            # A world that ends sends its end message just before its token goes, and the
+            # two may arrive in either order: give the message a moment to say why.
+            why = f"the world server of run {self.runtime.config.run!r} is gone"
+            timer = threading.Timer(END_GRACE, self._leave, args=(why,))
+            timer.daemon = True
+            timer.start()
+
+    def _leave(self, why: str) -> None:
+        if self.exit_reason is None:
+            self.exit_reason = why
+        self._stop.set()
 
     def _on_fault(self, sample: zenoh.Sample) -> None:
         # The scenario's `[faults] kill`: the controller process dies for real, at once,
@@ -159,7 +201,7 @@ class ZenohAgent:
             # Checked without the lock: a callback blocked in put() towards a dead
             # router holds it, and the agent must still notice its launcher died.
             if parent is not None and os.getppid() != parent:
-                log.warning("%s: the launcher is gone; exiting", self.runtime.config.robot_id)
+                self._leave("the launcher is gone")
                 break
             if not self._lock.acquire(timeout=period):
                 continue
@@ -170,14 +212,15 @@ class ZenohAgent:
             finally:
                 self._lock.release()
 
-    def stop(self) -> None:
-        self._stop.set()
+    def stop(self, why: str = "stopped by a signal") -> None:
+        self._leave(why)
 
     def close(self) -> None:
         self._stop.set()
         locked = self._lock.acquire(timeout=1.0)  # a blocked callback must not stall exit
         try:
-            for entity in (self._token, self._fault, self._sub, self._stats, self._pub):
+            for entity in (self._world, self._end, self._token, self._fault, self._sub,
+                           self._stats, self._pub):
                 try:
                     entity.undeclare()
                 except Exception as exc:  # already gone with the session

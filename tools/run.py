@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from robot_agent.zenoh_link import ZenohConfigError
-from world_server.loop import LoopOptions, Progress
+from world_server.loop import LoopOptions
 from world_server.scenario import Scenario, ScenarioError, load_scenario
 
 log = logging.getLogger("swarm")
@@ -47,21 +47,23 @@ def free_tcp_port() -> int:
         return int(s.getsockname()[1])
 
 
-def add_run_arguments(p: argparse.ArgumentParser) -> None:
+def add_run_arguments(p: argparse.ArgumentParser, *, bench: bool = False) -> None:
+    """The arguments of ``swarm run``; ``bench``: only those a benchmark uses."""
     p.add_argument("scenario", help="a built-in scenario name or a path to a scenario TOML file")
-    p.add_argument(
-        "--mode",
-        choices=("processes", "inproc"),
-        default="processes",
-        help="one OS process per robot (default), or every controller in this process",
-    )
-    p.add_argument(
-        "--clock",
-        choices=("lockstep", "realtime"),
-        default="lockstep",
-        help="lockstep (default): the world waits for every robot each tick; "
-        "realtime: it steps at wall-clock pace",
-    )
+    if not bench:
+        p.add_argument(
+            "--mode",
+            choices=("processes", "inproc"),
+            default="processes",
+            help="one OS process per robot (default), or every controller in this process",
+        )
+        p.add_argument(
+            "--clock",
+            choices=("lockstep", "realtime"),
+            default=None,
+            help="lockstep (default without --live): the world waits for every robot each "
+            "tick; realtime (default with --live): it steps at wall-clock pace",
+        )
     p.add_argument("--json", action="store_true", help="print the summary as JSON, last line")
     p.add_argument(
         "--run", dest="run_name", help="run name in key expressions (default: the scenario's name)"
@@ -86,16 +88,20 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
         metavar="FIELD=VALUE",
         help="override a scenario field, e.g. --set formation.guiders=8 (TOML value)",
     )
-    p.add_argument("--no-record", action="store_true", help="write no record")
-    p.add_argument("--out", metavar="DIR", help="run directory (default runs/<scenario>-<time>/)")
-    p.add_argument(
-        "--live",
-        nargs="?",
-        const=8765,
-        type=int,
-        metavar="PORT",
-        help="stream the scene to Foxglove over WebSocket (default port 8765)",
-    )
+    if not bench:
+        p.add_argument("--no-record", action="store_true", help="write no record")
+        p.add_argument(
+            "--out", metavar="DIR", help="run directory (default runs/<scenario>-<time>/)"
+        )
+        p.add_argument(
+            "--live",
+            nargs="?",
+            const=8765,
+            type=int,
+            metavar="PORT",
+            help="stream the scene to Foxglove over WebSocket (default port 8765); "
+            "implies --clock realtime unless --clock is given",
+        )
     p.add_argument(
         "--controller",
         action="append",
@@ -103,7 +109,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
         metavar="ROLE_OR_ID=MODULE:NAME",
         help=argparse.SUPPRESS,
     )
-    p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--quiet", action="store_true", help="no progress display")
 
 
 def register(sub: Any) -> None:
@@ -132,37 +138,6 @@ def load_for_cli(name: str, overrides: Sequence[str] = ()) -> Scenario:
     """Load a scenario for a command; ScenarioError carries the user message."""
     ov = parse_overrides(overrides)
     return load_scenario(name, overrides=ov or None)
-
-
-class ProgressLine:
-    """One line on stderr: sim time, ticks/s, each object's distance to the goal."""
-
-    def __init__(self, scenario: Scenario, quiet: bool) -> None:
-        self.quiet = quiet
-        self.tty = sys.stderr.isatty()
-        self.ids = [o.id for o in scenario.objects]
-        self._last: tuple[float, int] | None = None
-        self._last_print = 0.0
-
-    def __call__(self, p: Progress) -> None:
-        if self.quiet:
-            return
-        rate = 0.0
-        if self._last is not None and p.wall_time > self._last[0]:
-            rate = (p.tick - self._last[1]) / (p.wall_time - self._last[0])
-        self._last = (p.wall_time, p.tick)
-        dist = "  ".join(f"{i} {d:5.2f} m" for i, d in zip(self.ids, p.distances, strict=True))
-        line = f"t = {p.sim_time:7.2f} s  {rate:7.0f} ticks/s  to goal: {dist}"
-        if self.tty:
-            sys.stderr.write("\r" + line + "\x1b[K")
-            sys.stderr.flush()
-        elif p.wall_time - self._last_print >= 5.0:
-            self._last_print = p.wall_time
-            print(line, file=sys.stderr)
-
-    def done(self) -> None:
-        if self.tty and not self.quiet:
-            sys.stderr.write("\n")
 
 
 class AgentProcesses:
@@ -376,8 +351,20 @@ def print_summary(summary: dict[str, Any], as_json: bool) -> None:
         print(f"  plot: {summary['plot']}")
 
 
+def live_url(port: int) -> str:
+    return f"ws://localhost:{port}"
+
+
+def clock_of(args: argparse.Namespace) -> str:
+    """The clock asked for; a live view is paced in real time unless one is given."""
+    if args.clock:
+        return str(args.clock)
+    return "realtime" if getattr(args, "live", None) is not None else "lockstep"
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(name)s: %(levelname)s %(message)s")
+    args.clock = clock_of(args)
     try:
         scenario = load_for_cli(args.scenario, args.set)
         controllers_from_args(args.controller)
@@ -393,15 +380,21 @@ def cmd_run(args: argparse.Namespace) -> int:
     run_dir = None if args.no_record else run_dir_for(scenario, args.out)
     if run_dir is not None:
         run_dir.mkdir(parents=True, exist_ok=True)
-    progress = ProgressLine(scenario, args.quiet)
+    from swarm_tools.progress import RunProgress
+
+    progress = RunProgress(scenario.max_time, [o.id for o in scenario.objects], quiet=args.quiet)
     sinks: list[Any] = []
     record = None
     summary: dict[str, Any] | None = None
     try:
         sinks, record = make_sinks(args, scenario, run_dir)
+        announce_live(sinks, args.clock)
         options = LoopOptions(
-            clock=args.clock, sinks=sinks, progress=progress, should_stop=stop.is_set
+            clock=args.clock, sinks=sinks, progress=progress, should_stop=stop.is_set,
+            connected=progress.connected,
         )
+        if args.mode == "processes":
+            progress.starting(f"starting {len(scenario.robots)} robot processes")
         if args.mode == "inproc":
             summary = run_inproc_cli(scenario, args, options)
         else:
@@ -433,9 +426,26 @@ def cmd_run(args: argparse.Namespace) -> int:
             signal.signal(s, h)
     summary["record"] = str(record) if record else None
     if record is not None and run_dir is not None:
-        summary["plot"] = write_plot(record, run_dir / "trajectories.png")
+        from swarm_tools.figures import default_name
+
+        summary["plot"] = write_plot(record, default_name(record, "trajectories"))
     print_summary(summary, args.json)
     return 0 if summary["success"] else 1
+
+
+def announce_live(sinks: Sequence[Any], clock: str) -> None:
+    """Say where the live view is, before anything else can scroll it away."""
+    from world_server.live import FoxgloveLive
+
+    for s in sinks:
+        if isinstance(s, FoxgloveLive) and s.port:
+            layout = Path(__file__).resolve().parent.parent / "deploy" / "foxglove-layout.json"
+            pace = "" if clock == "realtime" else (
+                " (lockstep: the run may end before you connect; --clock realtime paces it)")
+            print(f"live view: in Foxglove, Open connection, {live_url(s.port)}{pace}",
+                  file=sys.stderr)
+            if layout.exists():
+                print(f"  layout: Layouts > Import from file > {layout}", file=sys.stderr)
 
 
 def write_plot(record: Path, png: Path) -> str | None:

@@ -161,6 +161,8 @@ class LoopOptions:
     monitor: Callable[[TickFrame], None] | None = None
     """Called with every frame (the Zenoh monitor publisher)."""
     should_stop: Callable[[], bool] = field(default=lambda: False)
+    connected: Callable[[int, int], None] | None = None
+    """Called while the world waits for its robots: (alive, total), on each change."""
 
 
 class Simulation:

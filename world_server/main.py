@@ -1,11 +1,13 @@
 """``world-server``: the world of one run, for agents started elsewhere.
 
     world-server paper-one-obstacle --listen tcp/0.0.0.0:7447
-    # on each robot host:
+    # on each robot host, one per robot id the world lists:
     robot-agent --run paper-one-obstacle --id G3 --connect tcp/<world-host>:7447
 
-It waits until every robot of the scenario holds its liveliness token, runs
-the scenario, and prints the summary (``--json``: as the last line of stdout).
+It prints the run's robot ids and its endpoint, waits until every robot holds
+its liveliness token, runs the scenario with progress on stderr, tells the
+agents the run is over (they exit), and prints the summary (``--json``: as the
+last line of stdout) and where the record went.
 Exit status: 0 success, 1 the transport failed, 2 usage or scenario error.
 """
 
@@ -34,17 +36,22 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--record", metavar="PATH", help="write an MCAP record there")
     p.add_argument("--startup-timeout", type=float, default=120.0, metavar="S",
                    help="seconds to wait for every robot to come alive (default 120)")
+    p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                   help="override a scenario field, e.g. --set max_time=30 (TOML value)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress display")
     return p.parse_args(argv)
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="world-server: %(levelname)s %(message)s")
-    from world_server.scenario import ScenarioError, load_scenario
+    from swarm_tools.run import load_for_cli
+
+    from world_server.scenario import ScenarioError
 
     try:
-        scenario = load_scenario(args.scenario)
+        scenario = load_for_cli(args.scenario, args.set)
     except ScenarioError as exc:
         print(f"world-server: {exc}", file=sys.stderr)
         return 2
@@ -81,15 +88,27 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:
         print(f"world-server: cannot open a Zenoh session: {exc}", file=sys.stderr)
         return 1
+    from swarm_tools.progress import RunProgress
+
+    run = args.run_name or scenario.name
+    endpoints = args.connect or args.listen or ["tcp/127.0.0.1:7447"]
+    ids = scenario.robot_ids()
+    logging.info("run %s: waiting for %d robots on %s: %s", run, len(ids),
+                 ", ".join(endpoints), " ".join(ids))
+    logging.info("start each with: robot-agent --run %s --id ID --connect %s", run,
+                 endpoints[0].replace("0.0.0.0", "<this-host>"))
+    progress = RunProgress(scenario.max_time, [o.id for o in scenario.objects], quiet=args.quiet)
     try:
-        logging.info("waiting for %d robots of %s", len(scenario.robots), scenario.name)
-        summary = serve(scenario, session, args.run_name or scenario.name,
-                        LoopOptions(clock=args.clock, sinks=sinks, should_stop=stop.is_set),
+        summary = serve(scenario, session, run,
+                        LoopOptions(clock=args.clock, sinks=sinks, should_stop=stop.is_set,
+                                    progress=progress, connected=progress.connected),
                         startup_timeout=args.startup_timeout)
     except StartupError as exc:
+        progress.done()
         print(f"world-server: {exc}", file=sys.stderr)
         return 1
     finally:
+        progress.done()
         for sink in sinks:
             sink.close(summary or {"success": False, "reason": "crashed"})
         session.close()
@@ -100,6 +119,7 @@ def main(argv: list[str] | None = None) -> int:
         ok = "SUCCESS" if summary["success"] else "FAILED"
         print(f"{scenario.name}: {ok} ({summary['reason']}) after {summary['sim_time_s']:.2f} s, "
               f"trajectory_sha256 {summary['trajectory_sha256']}")
+        print(f"  record: {args.record}" if args.record else "  record: none (--record PATH)")
     return 0 if summary["success"] else 1
 
 

@@ -62,14 +62,21 @@ def serve(
             options.monitor = publish
         if on_ready:
             on_ready()
-        missing = link.wait_for_robots(startup_timeout, options.should_stop)
+        missing = link.wait_for_robots(startup_timeout, options.should_stop, options.connected)
         if missing and not options.should_stop():
             raise StartupError(
                 f"{len(missing)} robot(s) never came alive in {startup_timeout:.0f} s: "
                 + ", ".join(sorted(missing))
             )
+        if not missing:
+            log.info("all %d robots of run %s are connected; running", len(scenario.robots), run)
         sim = Simulation(scenario, link, drops, options)
-        summary = sim.run()
+        try:
+            summary = sim.run()
+        except BaseException:
+            link.announce_end(False, "crashed")
+            raise
+        link.announce_end(summary["success"], summary["reason"])
         if event_pub is not None:
             from world_server import monitor as mon
 

@@ -60,13 +60,22 @@ class ZenohLink:
         self._sub = session.declare_subscriber(keys.all_acts(run), self._on_act)
         self._live = session.liveliness().declare_subscriber(keys.all_alive(run), self._on_alive,
                                                              history=True)
+        # Agents started by hand watch this token (and the end message) to leave with the world.
+        self._world_token = session.liveliness().declare_token(keys.world_alive_key(run))
 
     # ------------------------------------------------------------ callbacks
     def _on_config(self, query: zenoh.Query) -> None:
         rid = keys.robot_id_of(str(query.key_expr))
         data = self._configs.get(rid or "")
         if data is None:
-            query.reply_err(f"no robot {rid!r} in run {self.run!r}")
+            query.reply_err(f"no robot {rid!r} in run {self.run!r}; its robots are "
+                            + ", ".join(self.ids))
+            return
+        with self._cond:
+            taken = self.index[rid or ""] in self._alive
+        if taken:
+            query.reply_err(f"robot {rid!r} of run {self.run!r} is already running "
+                            "(another agent holds its liveliness token)")
         else:
             query.reply(query.key_expr, data)
 
@@ -106,16 +115,24 @@ class ZenohLink:
                 self._cond.notify_all()
 
     # ------------------------------------------------------------ RobotLink
-    def wait_for_robots(self, timeout: float, should_stop: Callable[[], bool] = lambda: False
-                        ) -> set[str]:
-        """Wait until every robot holds its liveliness token; return the missing ones."""
+    def wait_for_robots(self, timeout: float, should_stop: Callable[[], bool] = lambda: False,
+                        on_count: Callable[[int, int], None] | None = None) -> set[str]:
+        """Wait until every robot holds its liveliness token; return the missing ones.
+        ``on_count(alive, total)`` hears of each change (called outside the lock)."""
         deadline = time.monotonic() + timeout
+        total, seen = len(self.ids), -1
+        while True:
+            with self._cond:
+                if len(self._alive) == seen:
+                    self._cond.wait(max(0.0, min(deadline - time.monotonic(), 0.2)))
+                alive = len(self._alive)
+            finished = alive >= total or should_stop() or time.monotonic() >= deadline
+            if on_count is not None and alive != seen:
+                on_count(alive, total)
+            seen = alive
+            if finished:
+                break
         with self._cond:
-            while len(self._alive) < len(self.ids) and not should_stop():
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    break
-                self._cond.wait(min(left, 0.2))
             return {self.ids[i] for i in range(len(self.ids)) if i not in self._alive}
 
     def send(self, tick: int, packets: Sequence[bytes | None]) -> None:
@@ -156,8 +173,14 @@ class ZenohLink:
         with self._cond:
             return {i for i in self._ever_alive - self._alive if i not in self._killed}
 
+    def announce_end(self, success: bool, reason: str) -> None:
+        """Tell the agents the run is over, so that those started by hand exit too."""
+        self.session.put(keys.world_end_key(self.run),
+                         msgpack.packb({"success": success, "reason": reason}))
+
     def close(self) -> None:
-        entities: list[Any] = [self._live, self._sub, self._queryable, *self._pubs]
+        entities: list[Any] = [self._world_token, self._live, self._sub, self._queryable,
+                               *self._pubs]
         for entity in entities:
             try:
                 entity.undeclare()

@@ -1,0 +1,54 @@
+"""A world server and its 16 agents started by hand, as the README says: nobody signals them."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+from tests.support.procs import REPO, env, free_port
+
+IDS = ["L", "P", *[f"G{i}" for i in range(1, 15)]]
+#: A safety net for a hung process, not a measurement.
+TIMEOUT = 120.0
+
+
+def _agent(run: str, rid: str, endpoint: str) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [sys.executable, "-m", "robot_agent.main", "--run", run, "--id", rid,
+         "--connect", endpoint],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=REPO, env=env())
+
+
+def test_world_and_agents_started_by_hand_all_exit_when_the_world_ends() -> None:
+    run = f"byhand-{os.getpid()}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    world = subprocess.Popen(
+        [sys.executable, "-m", "world_server.main", "paper-one-obstacle", "--listen", endpoint,
+         "--run", run, "--set", "max_time=3", "--quiet"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO, env=env())
+    procs: list[subprocess.Popen[str]] = []
+    try:
+        # A wrong id is refused at once, with the run's ids, while the world waits.
+        wrong = _agent(run, "G15", endpoint)
+        _, wrong_err = wrong.communicate(timeout=TIMEOUT)
+        assert wrong.returncode == 2, wrong_err
+        assert "no robot 'G15'" in wrong_err and "L, P, G1" in wrong_err and "G14" in wrong_err
+        procs = [_agent(run, rid, endpoint) for rid in IDS]
+        out, err = world.communicate(timeout=TIMEOUT)
+        last_lines = {}
+        for rid, p in zip(IDS, procs, strict=True):
+            _, agent_err = p.communicate(timeout=TIMEOUT)
+            assert p.returncode == 0, f"{rid}: {agent_err[-2000:]}"
+            last_lines[rid] = agent_err.strip().splitlines()[-1]
+    finally:
+        for p in [world, *procs]:
+            if p.poll() is None:  # only after a failure above
+                p.kill()
+                p.wait()
+    assert "all 16 robots" in err and "L P G1" in err, err[-3000:]
+    assert "FAILED (max_time) after 3.00 s" in out
+    for rid, line in last_lines.items():
+        # "the world of run ... ended (max_time)", or, had the end message been lost,
+        # "the world server of run ... is gone" from its liveliness token.
+        assert "exiting: the world" in line and run in line, (rid, line)
