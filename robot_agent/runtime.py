@@ -75,8 +75,12 @@ class AgentRuntime:
         controller: Controller[Any],
         clock: Clock | None = None,
         watchdog_periods: int = WATCHDOG_PERIODS,
+        deadline: bool = True,
     ) -> None:
         self.config = config
+        #: Whether a step longer than the period misses a deadline and is worth a
+        #: warning. In-process the world waits for every step: overruns are only counted.
+        self.deadline = deadline
         self.controller = controller
         self.clock: Clock = clock or MonotonicClock()
         self.watchdog_periods = watchdog_periods
@@ -124,7 +128,7 @@ class AgentRuntime:
             st.worst_step_s = elapsed
         if elapsed > self.config.dt:
             st.overruns += 1
-            if st.overruns == 1 or st.overruns % 100 == 0:
+            if self.deadline and (st.overruns == 1 or st.overruns % 100 == 0):
                 log.warning("%s: step took %.1f ms, over the %.0f ms period (%d overruns)",
                             self.config.robot_id, elapsed * 1e3, self.config.dt * 1e3, st.overruns)
         try:

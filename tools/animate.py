@@ -40,6 +40,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="out.gif or out.mp4 (default: <record>-animation.gif beside the record)",
     )
     p.add_argument("--fps", type=float, default=10.0, help="frames per second (default 10)")
+    p.add_argument("--quiet", action="store_true", help="no progress display")
     p.add_argument(
         "--speed",
         type=float,
@@ -173,14 +174,28 @@ def write_mp4(images: Iterator[np.ndarray], out: Path, fps: float, ffmpeg: str) 
     return n
 
 
+def _counted(images: Iterator[np.ndarray], n: int, quiet: bool) -> Iterator[np.ndarray]:
+    from swarm_tools.progress import CountProgress
+
+    with CountProgress(n, "animate: frames", quiet=quiet) as progress:
+        for img in images:
+            yield img
+            progress.advance()
+
+
 def render(
-    record: Record, out: Path, fps: float = 10.0, speed: float | None = None, trail: float = 4.0
+    record: Record,
+    out: Path,
+    fps: float = 10.0,
+    speed: float | None = None,
+    trail: float = 4.0,
+    quiet: bool = True,
 ) -> int:
     """Write the animation; returns the number of frames."""
     if record.n_ticks == 0:
         raise ValueError("the record holds no ticks to draw")
     idx = frame_indices(record, fps, speed or default_speed(record))
-    images = frames(record, idx, trail)
+    images = _counted(frames(record, idx, trail), len(idx), quiet)
     if out.suffix.lower() == ".mp4":
         ffmpeg = shutil.which("ffmpeg")
         if ffmpeg is None:
@@ -215,7 +230,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"swarm animate: {out}: the output must end in .gif or .mp4", file=sys.stderr)
         return 2
     try:
-        n = render(record, out, args.fps, args.speed, args.trail)
+        n = render(record, out, args.fps, args.speed, args.trail, quiet=args.quiet)
     except FileNotFoundError as exc:
         print(f"swarm animate: {exc}", file=sys.stderr)
         return 2

@@ -28,7 +28,7 @@ def register(sub: Any) -> None:
         help="measure real-time factors inproc and as processes",
         description=__doc__.split("\n\n")[0],
     )
-    add_run_arguments(p)
+    add_run_arguments(p, bench=True)
     p.add_argument(
         "--sim-time",
         type=float,
@@ -50,6 +50,19 @@ def describe(summary: dict[str, Any]) -> str:
             f"{1e3 * wall / max(ticks, 1):.3f} ms/tick")
 
 
+def _options(scenario: Any, args: argparse.Namespace, label: str, spawn: int = 0
+             ) -> LoopOptions:
+    """Loop options with a progress display of their own (a spinner while ``spawn``
+    processes start). The display costs the measured loop one callback per 0.5 s."""
+    from swarm_tools.progress import RunProgress
+
+    progress = RunProgress(scenario.max_time, [o.id for o in scenario.objects],
+                           quiet=args.quiet, label=label)
+    if spawn:
+        progress.starting(f"{label}starting {spawn} robot processes")
+    return LoopOptions(progress=progress, connected=progress.connected)
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     try:
         scenario = load_for_cli(args.scenario, [*args.set, f"max_time={args.sim_time}"])
@@ -63,10 +76,18 @@ def cmd_bench(args: argparse.Namespace) -> int:
         f"per run",
         file=sys.stderr,
     )
-    inproc = run_inproc_cli(scenario, args, LoopOptions())
+    options = _options(scenario, args, "inproc: ")
+    try:
+        inproc = run_inproc_cli(scenario, args, options)
+    finally:
+        options.progress.done()  # type: ignore[union-attr]
     r_in = rtf(inproc)
     print(f"inproc:    {describe(inproc)})")
-    procs = run_processes(scenario, args, LoopOptions(), None)
+    options = _options(scenario, args, "processes: ", n)
+    try:
+        procs = run_processes(scenario, args, options, None)
+    finally:
+        options.progress.done()  # type: ignore[union-attr]
     r_pr = rtf(procs)
     print(f"processes: {describe(procs)}, {procs['processes']} robot processes)")
     ratio = r_in / r_pr if r_pr > 0 else float("inf")

@@ -29,6 +29,7 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 from rich.progress import Progress as RichProgress
+from rich.table import Column
 
 from world_server.loop import Progress
 
@@ -42,6 +43,11 @@ def clock_text(seconds: float | None) -> str:
         return "-:--:--"
     s = int(round(max(0.0, seconds)))
     return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"
+
+
+def _fixed(width: int | None = None) -> Column:
+    """A column rich never squeezes into an ellipsis."""
+    return Column(no_wrap=True, min_width=width)
 
 
 def _console(stream: TextIO | None) -> Console:
@@ -82,14 +88,14 @@ class RunProgress:
             return
         self._rich = RichProgress(
             SpinnerColumn(),
-            TextColumn("{task.description}"),
-            BarColumn(),
-            TaskProgressColumn(),
-            TextColumn("elapsed"),
-            TimeElapsedColumn(),
-            TextColumn("ETA"),
-            TimeRemainingColumn(),
-            TextColumn("{task.fields[info]}"),
+            TextColumn("{task.description}", table_column=_fixed()),
+            BarColumn(bar_width=16, table_column=_fixed(16)),
+            TaskProgressColumn(table_column=_fixed()),
+            TimeElapsedColumn(table_column=_fixed(7)),
+            TextColumn("ETA", table_column=_fixed()),
+            TimeRemainingColumn(table_column=_fixed(7)),
+            # What does not fit the terminal is cut here, at the end of the line.
+            TextColumn("{task.fields[info]}", table_column=Column(no_wrap=True)),
             console=self._console,
             refresh_per_second=8,
         )
@@ -145,7 +151,7 @@ class RunProgress:
         return f"{(p.tick + 1) / p.wall_time:.0f} ticks/s"
 
     def distances(self, p: Progress) -> str:
-        return "  ".join(f"{i} {d:.2f} m" for i, d in zip(self.ids, p.distances, strict=False))
+        return " ".join(f"{i} {d:.2f} m" for i, d in zip(self.ids, p.distances, strict=False))
 
     def __call__(self, p: Progress) -> None:
         if self.quiet:
@@ -158,10 +164,14 @@ class RunProgress:
         assert self._rich is not None
         if not self._running:
             self._running = True
-            self._rich.reset(self._task, total=self.max_time,
-                             description=self.label.strip() or "simulated time")
+            self._rich.reset(self._task, total=self.max_time)
+        desc = f"{self.label}t {p.sim_time:.1f}/{self.max_time:g} s"
+        info = f"{self.rate(p)}  goal: {self.distances(p)}"
+        # Cut what does not fit at the end of the line: rich would squeeze the bar and
+        # the times into ellipses instead. The other columns take about 48 + len(desc).
+        room = max(0, self._console.width - 48 - len(desc))
         self._rich.update(self._task, completed=min(p.sim_time, self.max_time),
-                          info=f"{self.rate(p)}  to goal: {self.distances(p)}")
+                          description=desc, info=info[:room])
 
     def done(self) -> None:
         if self._rich is not None:
@@ -191,14 +201,13 @@ class CountProgress:
         if self.terminal:
             self._rich = RichProgress(
                 SpinnerColumn(),
-                TextColumn("{task.description}"),
-                BarColumn(),
-                MofNCompleteColumn(),
-                TaskProgressColumn(),
-                TextColumn("elapsed"),
-                TimeElapsedColumn(),
-                TextColumn("ETA"),
-                TimeRemainingColumn(),
+                TextColumn("{task.description}", table_column=_fixed()),
+                BarColumn(bar_width=24, table_column=_fixed(24)),
+                MofNCompleteColumn(table_column=_fixed()),
+                TaskProgressColumn(table_column=_fixed()),
+                TimeElapsedColumn(table_column=_fixed(7)),
+                TextColumn("ETA", table_column=_fixed()),
+                TimeRemainingColumn(table_column=_fixed(7)),
                 console=self._console,
             )
             self._rich.start()

@@ -40,6 +40,7 @@ def register(sub: Any) -> None:
                    help="a fixed override applied to every run")
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="worker processes")
     p.add_argument("--json", action="store_true", help="print the rows as JSON, last line")
+    p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=cmd_sweep)
 
 
@@ -112,8 +113,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             jobs.append((args.scenario, ov))
     # Spawned, not forked: a worker must not inherit this process's state.
     ctx = multiprocessing.get_context("spawn")
-    with ctx.Pool(max(1, min(args.jobs, len(jobs)))) as pool:
-        rows = pool.map(run_one, jobs, chunksize=1)
+    from swarm_tools.progress import CountProgress
+
+    rows = []
+    with (ctx.Pool(max(1, min(args.jobs, len(jobs)))) as pool,
+          CountProgress(len(jobs), f"sweep {args.field}: runs", quiet=args.quiet) as progress):
+        for row in pool.imap(run_one, jobs, chunksize=1):
+            rows.append(row)
+            progress.advance()
     invalid_all = all("invalid" in r for r in rows)
     if invalid_all:
         print(f"swarm sweep: {rows[0]['invalid']}", file=sys.stderr)

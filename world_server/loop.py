@@ -332,9 +332,10 @@ class Simulation:
         }
 
 
-def make_runtimes(scenario: Scenario, controllers: Mapping[str, Any] | None = None
-                  ) -> list[AgentRuntime]:
-    """One AgentRuntime per robot, as the agent processes would build them."""
+def make_runtimes(scenario: Scenario, controllers: Mapping[str, Any] | None = None,
+                  deadline: bool = False) -> list[AgentRuntime]:
+    """One AgentRuntime per robot, as the agent processes would build them; in-process
+    no step has a deadline (the world waits for it), so overruns are not warned of."""
     from world_server.agentconfig import agent_configs
 
     configs = agent_configs(scenario)
@@ -346,7 +347,7 @@ def make_runtimes(scenario: Scenario, controllers: Mapping[str, Any] | None = No
             from robot_agent.controllers import controller_for
 
             ctrl = controller_for(r.role)
-        out.append(AgentRuntime(configs[r.id], ctrl))
+        out.append(AgentRuntime(configs[r.id], ctrl, deadline=deadline))
     return out
 
 
@@ -354,7 +355,8 @@ def run_inproc(scenario: Scenario, options: LoopOptions | None = None,
                controllers: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Run a scenario with every controller in this process."""
     drops = DropCounter("world")
-    link = InprocLink(make_runtimes(scenario, controllers), drops)
+    realtime = options is not None and options.clock == "realtime"
+    link = InprocLink(make_runtimes(scenario, controllers, deadline=realtime), drops)
     summary = Simulation(scenario, link, drops, options).run()
     summary.update(mode="inproc", clock=(options or LoopOptions()).clock, processes=0)
     return summary

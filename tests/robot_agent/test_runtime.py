@@ -109,6 +109,24 @@ def test_overruns_are_counted_with_the_injected_clock() -> None:
     assert rt.stats.overruns == 1 and rt.stats.worst_step_s > 0.05
 
 
+def test_without_a_deadline_overruns_are_counted_but_not_warned_of(caplog) -> None:
+    clock = FakeClock()
+
+    class Slow(Counter):
+        def step(self, state: int, percept: SensePacket, config: AgentConfig
+                 ) -> tuple[int, Command, Sequence[Payload]]:
+            clock.t += 0.08
+            return super().step(state, percept, config)
+
+    for deadline, warned in ((True, True), (False, False)):
+        caplog.clear()
+        rt = AgentRuntime(CONFIG, Slow(), clock=clock, deadline=deadline)
+        with caplog.at_level("WARNING", logger="robot_agent"):
+            rt.on_sense(sense(0))
+        assert rt.stats.overruns == 1
+        assert ("over the 50 ms period" in caplog.text) is warned
+
+
 def test_an_outbox_that_cannot_be_packed_commands_a_stop() -> None:
     class Odd(Counter):
         def step(self, state: int, percept: SensePacket, config: AgentConfig
