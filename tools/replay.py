@@ -167,7 +167,7 @@ def run(args: argparse.Namespace) -> int:
     if args.live is not None:
         from world_server.live import FoxgloveLive
 
-        sinks.append(FoxgloveLive(args.live))
+        sinks.append(FoxgloveLive(args.live, derive_states=False))
     try:
         session = zenoh.open(conf)
     except Exception as exc:  # zenoh raises ZError with the reason

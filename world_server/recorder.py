@@ -498,6 +498,19 @@ def _prism(poly: Sequence[tuple[float, float]], height: float) -> list[fm.Point3
     return pts
 
 
+def state_changes(
+    robot_ids: Sequence[str], before: Sequence[str] | None, after: Sequence[str]
+) -> list[dict[str, str]]:
+    """The derived ``state`` events between two ticks: one per robot whose FSM state changed."""
+    if before is None:
+        return []
+    return [
+        {"robot": rid, "from": a, "to": b}
+        for rid, a, b in zip(robot_ids, before, after, strict=False)
+        if a != b
+    ]
+
+
 def event_log(time: float, kind: str, fields: Mapping[str, Any]) -> fm.Log:
     """An event as a foxglove.Log line (kills and failures as warnings)."""
     level = (
@@ -784,11 +797,8 @@ class McapRecorder:
         if self._hash_initial is not None:
             self._hash_initial.update(robots, objects)
         t = float(frame.time)
-        prev = self._prev_states
-        if prev is not None:
-            for rid, a, b in zip(self._robot_ids, prev, frame.states, strict=False):
-                if a != b:
-                    self._event(t, "state", {"robot": rid, "from": a, "to": b})
+        for fields in state_changes(self._robot_ids, self._prev_states, frame.states):
+            self._event(t, "state", fields)
         self._prev_states = tuple(frame.states)
         msg = {
             "tick": int(frame.tick),

@@ -176,3 +176,91 @@ def test_replay_refuses_bad_input(tmp_path, capsys):
     assert swarm(["replay", str(path), "--speed", "0"]) == 2
     assert swarm(["replay", str(path), "--run", "bad/name"]) == 2
     assert "run name" in capsys.readouterr().err
+
+
+async def _watch(port: int, topics: set[str]) -> dict[str, int]:
+    """Connect as soon as the server is up; count the messages per topic until it closes."""
+    uri = f"ws://127.0.0.1:{port}"
+    deadline = asyncio.get_running_loop().time() + 120.0
+    while True:
+        try:
+            ws = await websockets.connect(uri, subprotocols=SUBPROTOCOLS)  # type: ignore[arg-type]
+            break
+        except OSError:
+            if asyncio.get_running_loop().time() > deadline:
+                raise
+            await asyncio.sleep(0.1)
+    counts = dict.fromkeys(topics, 0)
+    by_sub: dict[int, str] = {}
+    try:
+        async with ws:
+            while True:
+                try:
+                    msg = await asyncio.wait_for(ws.recv(), TIMEOUT)
+                except (websockets.ConnectionClosed, TimeoutError):
+                    return counts
+                if isinstance(msg, str):
+                    body = json.loads(msg)
+                    if body.get("op") == "advertise":
+                        subs = [c for c in body["channels"] if c["topic"] in topics]
+                        for k, c in enumerate(subs, start=len(by_sub) + 1):
+                            by_sub[k] = c["topic"]
+                        await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                            {"id": k, "channelId": c["id"]}
+                            for k, c in enumerate(subs, start=len(by_sub) - len(subs) + 1)]}))
+                elif msg[0] == MESSAGE_DATA:
+                    _, sub_id = struct.unpack_from("<BI", msg)
+                    counts[by_sub[sub_id]] += 1
+    finally:
+        pass
+
+
+def test_swarm_run_live_prints_its_url_is_paced_and_streams_scene_tf_and_log():
+    import subprocess
+    import sys
+
+    from tests.support.procs import REPO
+
+    port = _free_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "swarm_tools.cli", "run", "paper-one-obstacle", "--mode", "inproc",
+         "--live", str(port), "--set", "max_time=4", "--no-record", "--json", "--quiet"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
+    try:
+        counts = asyncio.run(_watch(port, {"/scene", "/tf", "/log"}))
+        out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert f"ws://localhost:{port}" in err
+    summary = json.loads(out.strip().splitlines()[-1])
+    assert summary["clock"] == "realtime"  # --live paces the run for a person to watch
+    assert summary["wall_time_s"] >= 0.9 * summary["sim_time_s"]
+    assert counts["/scene"] > 0 and counts["/tf"] > 0 and counts["/log"] > 0, counts
+
+
+def test_the_foxglove_layout_shows_only_topics_the_live_view_sends(run):
+    from pathlib import Path
+
+    from world_server.live import TOPIC_STATUS
+    from world_server.recorder import TOPIC_LOG, TOPIC_SCENE
+
+    layout = json.loads((Path(__file__).parents[2] / "deploy" / "foxglove-layout.json")
+                        .read_text())
+    panels = layout["configById"]
+    assert {p.split("!")[0] for p in panels} >= {"3D", "Log", "Plot", "StateTransitions"}
+    assert TOPIC_SCENE in panels["3D!scene"]["topics"]
+    assert panels["Log!log"]["topicToRender"] == TOPIC_LOG
+    paths = [p["value"] for k in ("Plot!distance", "StateTransitions!fsm")
+             for p in panels[k]["paths"]]
+    assert paths and all(p.startswith(TOPIC_STATUS + ".") for p in paths)
+    # and the live view's status message has those fields
+    live = FoxgloveLive(port=0, rate_hz=0)
+    live.start(run.scenario_text, run.name, run.robot_ids, run.roles, run.object_ids)
+    try:
+        status = live._status(run.frames[-1])
+    finally:
+        live.close({})
+    assert set(status["state"]) == set(run.robot_ids)
+    assert set(status["distance_to_goal"]) == set(run.object_ids)
