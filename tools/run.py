@@ -135,9 +135,13 @@ def parse_overrides(items: Sequence[str]) -> dict[str, object]:
 
 
 def load_for_cli(name: str, overrides: Sequence[str] = ()) -> Scenario:
-    """Load a scenario for a command; ScenarioError carries the user message."""
+    """Load a scenario for a command; ScenarioError carries the user message.
+    Values that look like a mistake are warned about on stderr."""
     ov = parse_overrides(overrides)
-    return load_scenario(name, overrides=ov or None)
+    scenario = load_scenario(name, overrides=ov or None)
+    for w in scenario.warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    return scenario
 
 
 class AgentProcesses:

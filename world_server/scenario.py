@@ -144,6 +144,9 @@ class Scenario:
     """``formation.spacing`` as given (centre spacing along a row at t = 0, m),
     or ``None`` if the file leaves it to the default 2 r + epsilon; use
     :meth:`row_spacing` for the value in effect."""
+    warnings: tuple[str, ...] = ()
+    """Values that load but look like a mistake (a heading over 2 pi rad, likely
+    degrees), one line each, ``<source>: <field>: <why>``; the CLI prints them."""
 
     def robot_ids(self) -> tuple[str, ...]:
         return tuple(r.id for r in self.robots)
@@ -315,7 +318,9 @@ _TOP_KEYS = (
 )
 _WORLD_KEYS = ("size", "dt", "physics_substeps")
 _GOAL_KEYS = ("position", "radius")
-_FORMATION_KEYS = ("leader", "heading", "guiders", "spacing")
+_FORMATION_KEYS = ("leader", "heading", "heading_deg", "guiders", "spacing")
+#: A heading in radians beyond this (2 pi) is most likely degrees written by mistake.
+HEADING_WARN_RAD = 2 * math.pi
 _OBJECT_KEYS = ("radius", "position", "mass")
 _OBSTACLE_KEYS = ("vertices", "box")
 _BOX_KEYS = ("center", "size", "angle_deg")
@@ -357,8 +362,13 @@ class _Builder:
 
     def __init__(self, source: str) -> None:
         self.source = source
+        self.warnings: list[str] = []
 
     def fail(self, path: str, problem: str) -> NoReturn:
+        if self.warnings:
+            # A degree-looking heading often makes the formation fail a later check:
+            # say so there, or the warning would never be seen.
+            problem += " (note: " + "; ".join(w.split(": ", 1)[1] for w in self.warnings) + ")"
         raise ScenarioError(self.source, path, problem)
 
     # -- typed readers -----------------------------------------------------
@@ -514,7 +524,7 @@ class _Builder:
         formation = self.table(data, "", "formation", True) or {}
         self.keys(formation, "formation", _FORMATION_KEYS)
         leader = self.field(formation, "formation", "leader", "pair")
-        heading = self.field(formation, "formation", "heading", "number")
+        heading = self.heading(formation)
         guiders = self.field(formation, "formation", "guiders", "int")
         if guiders < 2:
             self.fail("formation.guiders", f"must be an even integer >= 2, got {guiders}")
@@ -606,7 +616,22 @@ class _Builder:
             text=text,
             overrides=overrides,
             formation_spacing=spacing,
+            warnings=tuple(self.warnings),
         )
+
+    def heading(self, formation: Mapping[str, object]) -> float:
+        """``formation.heading`` (rad) or the project's ``formation.heading_deg``, in rad."""
+        if "heading_deg" in formation:
+            if "heading" in formation:
+                self.fail("formation.heading_deg",
+                          "give heading (radians) or heading_deg (degrees), not both")
+            return math.radians(self.field(formation, "formation", "heading_deg", "number"))
+        heading: float = self.field(formation, "formation", "heading", "number")
+        if abs(heading) > HEADING_WARN_RAD:
+            self.warnings.append(
+                f"{self.source}: formation.heading: {heading:g} rad is more than 2 pi; "
+                f"heading is in radians (for degrees write heading_deg = {heading:g})")
+        return heading
 
     def robot(self, table: dict[str, Any]) -> RobotParams:
         self.keys(table, "robot", tuple(ROBOT_DEFAULTS))

@@ -513,3 +513,24 @@ def test_circle_vs_polygon_is_exact() -> None:
     assert not circle_hits_polygon((1.1, 0.5), 0.1, square)  # touching only
     assert not circle_hits_polygon((1.08, 1.08), 0.1, square)  # near the corner, outside
     assert circle_hits_polygon((1.07, 1.07), 0.1, square)
+
+
+def test_heading_deg_is_the_heading_in_degrees_and_a_degree_looking_heading_warns() -> None:
+    rad = load_scenario_text(EXAMPLE.replace("heading = 0.0", "heading = 0.08726646259971647"),
+                             "t")
+    deg = load_scenario_text(EXAMPLE.replace("heading = 0.0", "heading_deg = 5.0"), "t")
+    assert deg.formation_heading == pytest.approx(math.radians(5))
+    assert [c for r in deg.robots for c in (r.x, r.y)] == pytest.approx(
+        [c for r in rad.robots for c in (r.x, r.y)])
+    assert rad.warnings == () and deg.warnings == ()
+    with pytest.raises(ScenarioError, match="not both"):
+        load_scenario_text(EXAMPLE.replace("heading = 0.0", "heading = 0.0\nheading_deg = 0"),
+                           "t")
+    # 4 pi rad loads (the same formation as 0), but says what it looks like.
+    odd = load_scenario_text(EXAMPLE.replace("heading = 0.0", "heading = 12.566370614359172"),
+                             "t")
+    assert len(odd.warnings) == 1
+    assert "formation.heading" in odd.warnings[0] and "heading_deg = 12.5664" in odd.warnings[0]
+    # 30 (meant as degrees) turns the rows out of the arena: the error says why too.
+    with pytest.raises(ScenarioError, match="more than 2 pi.*heading_deg = 30"):
+        load_scenario_text(EXAMPLE.replace("heading = 0.0", "heading = 30"), "t")
