@@ -1,4 +1,4 @@
-"""Scenario files, format 1 (``shared/docs/scenario-format.md``), as frozen dataclasses.
+"""Scenario files, format 1 (``docs/scenarios.md``), as frozen dataclasses.
 
 :func:`load_scenario` reads a TOML file (or a built-in scenario by name),
 validates it, resolves the prepared formation into initial poses and returns
@@ -11,8 +11,9 @@ one found); the CLI turns that into one line and exit status 2.
 
 Defaults the format leaves to the project (``[robot]`` and the formation's
 spacing) live in :data:`ROBOT_DEFAULTS` and :data:`ROW_SPACING_GAP`, with the
-reason for each value. The one optional field the project adds to the format,
-``formation.spacing``, is read here too (see ``docs/scenarios.md``).
+reason for each value. The optional fields the project adds to the format,
+``formation.spacing`` and ``formation.heading_deg``, are read here too (see
+``docs/scenarios.md``, the complete reference of the format).
 """
 
 from __future__ import annotations

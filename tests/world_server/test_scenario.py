@@ -534,3 +534,16 @@ def test_heading_deg_is_the_heading_in_degrees_and_a_degree_looking_heading_warn
     # 30 (meant as degrees) turns the rows out of the arena: the error says why too.
     with pytest.raises(ScenarioError, match="more than 2 pi.*heading_deg = 30"):
         load_scenario_text(EXAMPLE.replace("heading = 0.0", "heading = 30"), "t")
+
+
+def test_the_annotated_example_of_docs_scenarios_md_loads_as_documented() -> None:
+    doc = (Path(__file__).parents[2] / "docs" / "scenarios.md").read_text()
+    section = doc[doc.index("## A complete, annotated example"):]
+    text = section[section.index("```toml\n") + 8:section.index("```\n", 10)]
+    s = load_scenario_text(text, "docs/scenarios.md")
+    base = load_scenario("paper-one-obstacle")
+    assert s.name == "my-first-run" and s.warnings == ()
+    assert s.robot == base.robot  # every [robot] line is the default
+    assert [(r.id, r.x, r.y) for r in s.robots] == [(r.id, r.x, r.y) for r in base.robots]
+    assert [(o.x, o.y, o.mass) for o in s.objects] == [(o.x, o.y, o.mass) for o in base.objects]
+    assert len(s.obstacles) == 2 and s.obstacles[0] == base.obstacles[0]
