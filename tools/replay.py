@@ -24,6 +24,10 @@ from robot_agent import keys
 from world_server.monitor import encode_event, encode_state
 from world_server.sink import TickFrame
 
+#: Seconds to wait for a subscriber before warning that there is none (discovery
+#: over an existing router takes a moment).
+SUBSCRIBER_GRACE = 1.0
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -178,14 +182,30 @@ def run(args: argparse.Namespace) -> int:
         block = zenoh.CongestionControl.BLOCK
         pub_state = session.declare_publisher(state_key, congestion_control=block)
         pub_event = session.declare_publisher(event_key, congestion_control=block)
-        if args.wait > 0:
-            _wait_for_subscriber(pub_state, args.wait)
+        where = (f"through the router at {', '.join(args.connect)}" if args.connect else
+                 "from a Zenoh peer session with no endpoint (reachable only through a "
+                 "--zenoh-config of yours; give --connect ENDPOINT for a router)")
+        print(f"swarm replay: publishing {state_key} (a state per tick) and {event_key} "
+              f"(events) {where}", file=sys.stderr)
+        heard = threading.Event()
+        listener = pub_state.declare_matching_listener(
+            lambda status: heard.set() if status.matching else None)
+        if _wait_for_subscriber(pub_state, args.wait if args.wait > 0 else SUBSCRIBER_GRACE):
+            heard.set()
+        elif not sinks:
+            print(f"swarm replay: warning: nothing subscribes to {state_key} yet; the replay "
+                  "goes to nobody unless a subscriber joins (--wait S waits for one)",
+                  file=sys.stderr)
         print(
             f"replaying {record.n_ticks} ticks of {record.scenario_name} on {state_key} "
             f"at {args.speed:g}x",
             file=sys.stderr,
         )
         n = replay(record, pub_state.put, pub_event.put, args.speed, sinks)
+        listener.undeclare()
+        if not heard.is_set() and not sinks:
+            print(f"swarm replay: warning: no subscriber to {state_key} joined; nothing "
+                  "received the replay", file=sys.stderr)
     except KeyboardInterrupt:
         return 130
     finally:

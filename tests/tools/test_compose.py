@@ -32,3 +32,27 @@ def test_every_service_command_parses_with_the_real_parsers() -> None:
         assert svc["command"][0] == "robot-agent" and svc["depends_on"] == ["world"]
         args = robot_agent.main.parse_args(svc["command"][1:])
         assert (args.run, args.robot_id, args.connect) == (sc.name, rid, ["tcp/world:7447"])
+
+
+def test_paths_work_wherever_the_file_is_written_and_a_scenario_file_is_mounted(
+        tmp_path: Path) -> None:
+    from swarm_tools.cli import main as swarm
+
+    scenario = tmp_path / "mine.toml"
+    scenario.write_text((REPO / "world_server" / "scenarios" / "paper-one-obstacle.toml")
+                        .read_text())
+    out = tmp_path / "elsewhere" / "compose.yaml"
+    out.parent.mkdir()
+    assert swarm(["compose", str(scenario), "-o", str(out)]) == 0
+    doc = yaml.safe_load(out.read_text())
+    world = doc["services"]["world"]
+    # Compose resolves relative paths against the file's folder.
+    assert (out.parent / world["build"]["context"]).resolve() == REPO
+    assert (out.parent / world["build"]["context"] / world["build"]["dockerfile"]).exists()
+    runs, _ = world["volumes"][0].split(":")
+    assert (out.parent / runs).resolve() == REPO / "runs"
+    src, dest, mode = world["volumes"][1].split(":")
+    assert (out.parent / src).resolve() == scenario.resolve() and mode == "ro"
+    assert world["command"][1] == dest == "/scenarios/mine.toml"
+    agent = doc["x-agent"]
+    assert (out.parent / agent["build"]["context"]).resolve() == REPO

@@ -264,3 +264,13 @@ def test_the_foxglove_layout_shows_only_topics_the_live_view_sends(run):
         live.close({})
     assert set(status["state"]) == set(run.robot_ids)
     assert set(status["distance_to_goal"]) == set(run.object_ids)
+
+
+def test_replay_says_where_it_publishes_and_warns_when_nobody_listens(tmp_path, capsys):
+    path = tmp_path / "rec.mcap"
+    write_demo_record(path, cycles=1, kill=None)
+    assert swarm(["replay", str(path), "--speed", "1000", "--run", "nobody-listens"]) == 0
+    err = capsys.readouterr().err
+    assert "publishing swarm/nobody-listens/state" in err and "swarm/nobody-listens/event" in err
+    assert "warning: nothing subscribes to swarm/nobody-listens/state" in err
+    assert "--connect" in err
