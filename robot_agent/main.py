@@ -51,11 +51,13 @@ def load_controller(spec: str | None, config: AgentConfig) -> Controller[Any]:
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="robot-agent", description=__doc__.split("\n\n")[0])
-    p.add_argument("--run", required=True,
+    p = argparse.ArgumentParser(prog="robot-agent",
+                                description=__doc__.split("\n\n")[0].replace("``", ""))
+    need = p.add_argument_group("required arguments")
+    need.add_argument("--run", required=True,
                    help="run name: the world's --run, which defaults to its scenario's name")
-    p.add_argument("--id", required=True, dest="robot_id",
-                   help="robot id: L, P, G1, ... (`swarm inspect SCENARIO` lists them)")
+    need.add_argument("--id", required=True, dest="robot_id",
+                   help="robot id: L, P, G1, ... (the world server lists its run's ids)")
     p.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
                    help="Zenoh router endpoint (default tcp/127.0.0.1:7447)")
     p.add_argument("--zenoh-config", metavar="FILE", help="Zenoh config file (JSON5)")

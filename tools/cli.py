@@ -29,6 +29,23 @@ SUBCOMMAND_MODULES = (
 )
 
 
+def plain(text: str | None) -> str | None:
+    """Help text without reST markup: ````swarm layouts````: reads ``swarm layouts``."""
+    return None if text is None else text.replace("``", "")
+
+
+def _plain_help(parser: argparse.ArgumentParser) -> None:
+    parser.description = plain(parser.description)
+    for action in parser._actions:
+        if isinstance(action.help, str):
+            action.help = plain(action.help)
+        if isinstance(action, argparse._SubParsersAction):
+            for choice in action._choices_actions:
+                choice.help = plain(choice.help)
+            for sub in action.choices.values():
+                _plain_help(sub)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="swarm",
@@ -43,6 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
                 continue  # not built yet
             raise
         mod.register(sub)
+    _plain_help(parser)
     return parser
 
 
@@ -53,9 +71,19 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return 2
     try:
-        return int(args.func(args))
+        code = int(args.func(args))
+        sys.stdout.flush()  # a closed pipe must fail here, not in the interpreter's exit
+        return code
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:
+        # `swarm inspect RECORD | head`: the reader left; so do we, quietly. Point
+        # stdout at /dev/null so that the interpreter's final flush does not fail too.
+        import os
+
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

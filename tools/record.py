@@ -298,8 +298,18 @@ def recompute_hash(record: Record, covers: str | None = None) -> str:
     return h.hexdigest()
 
 
+#: The record's name in a run directory (``swarm run --out DIR``).
+RUN_DIR_RECORD = "record.mcap"
+
+
 def load(path: str) -> tuple[Record | None, str | None]:
-    """For the subcommands: the record, or a one-line user message if it cannot be read."""
+    """For the subcommands: the record, or a one-line user message if it cannot be read.
+    A run directory stands for the record in it."""
+    if Path(path).is_dir():
+        inner = Path(path) / RUN_DIR_RECORD
+        if not inner.exists():
+            return None, f"{path}: a directory with no {RUN_DIR_RECORD} in it"
+        path = str(inner)
     try:
         return read_record(path), None
     except FileNotFoundError:

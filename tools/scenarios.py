@@ -14,6 +14,10 @@ def register(sub: Any) -> None:
     p.set_defaults(func=cmd_scenarios)
 
 
+def plural(n: int, word: str) -> str:
+    return f"{n} {word}" if n == 1 else f"{n} {word}s"
+
+
 def cmd_scenarios(args: argparse.Namespace) -> int:
     for name in builtin_names():
         try:
@@ -21,6 +25,7 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
         except ScenarioError as exc:  # a broken built-in is a bug; say so, keep listing
             print(f"{name:28s} BROKEN: {exc}")
             continue
-        print(f"{name:28s} {len(sc.robots):2d} robots, {len(sc.objects)} objects, "
-              f"{len(sc.obstacles)} obstacles  {sc.description}")
+        print(f"{name:28s} {plural(len(sc.robots), 'robot')}, "
+              f"{plural(len(sc.objects), 'object')}, "
+              f"{plural(len(sc.obstacles), 'obstacle')}  {sc.description}")
     return 0

@@ -24,7 +24,8 @@ from typing import Any
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="world-server", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="world-server",
+                                description=__doc__.split("\n\n")[0].replace("``", ""))
     p.add_argument("scenario", help="a built-in scenario name or a path to a scenario TOML file")
     p.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
                    help="where the embedded router listens (default tcp/127.0.0.1:7447)")
