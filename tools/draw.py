@@ -35,6 +35,9 @@ DPI = 150
 #: Pad round the team in a zoomed view, m.
 TEAM_PAD = 0.35
 VEDF_COLOUR = (0.75, 0.0, 0.55)
+#: p1/p2 labels sit this many robot radii beyond the point, away from the leader:
+#: clear of the head guider standing on the point (1 r) and of the label's own size.
+VEDF_LABEL_OFFSET = 1.9
 ARENA_FILL = (0.97, 0.97, 0.95)
 
 
@@ -69,6 +72,29 @@ def colours(record: Record) -> list[tuple[float, float, float]]:
         robot_colour(role, rows.get(rid, 0))
         for rid, role in zip(record.robot_ids, record.roles, strict=False)
     ]
+
+
+#: How far towards white a row's tail guider's trail is blended (its head: not at all).
+TRAIL_FADE = 0.6
+
+
+def trail_colours(record: Record) -> list[tuple[float, float, float]]:
+    """Trail colours: the role's, with each row's guiders running from the row's
+    colour at the head to a light tint at the tail, so that 14 trails of two
+    colours can be told apart (and their order along the row read off)."""
+    base = colours(record)
+    rows = record.geometry.rows
+    members: dict[int, list[int]] = {}
+    for k, rid in enumerate(record.robot_ids):
+        if rid in rows:
+            members.setdefault(rows[rid], []).append(k)
+    out = list(base)
+    for ks in members.values():
+        for rank, k in enumerate(ks):
+            f = TRAIL_FADE * rank / max(len(ks) - 1, 1)
+            c = base[k]
+            out[k] = (c[0] + (1 - c[0]) * f, c[1] + (1 - c[1]) * f, c[2] + (1 - c[2]) * f)
+    return out
 
 
 def arena_box(record: Record) -> Box:
@@ -270,6 +296,7 @@ class TeamArtists:
     ) -> None:
         self.record = record
         self.gammas = leader_gammas(record) if vedf else None
+        self.leader = record.roles.index("leader") if "leader" in record.roles else None
         g = record.geometry
         r = g.robot_radius
         self.trail_ticks = 0
@@ -375,8 +402,8 @@ class TeamArtists:
                         fontsize=max(font_size - 1, 4),
                         color=VEDF_COLOUR,
                         zorder=7,
-                        ha="left",
-                        va="bottom",
+                        ha="center",
+                        va="center",
                         animated=animated,
                         clip_on=True,
                     )
@@ -418,8 +445,15 @@ class TeamArtists:
             pts = vedf_points(rec, i, float(self.gammas[i]))
             if pts is not None:
                 self.vedf.set_data([pts[0][0], pts[1][0]], [pts[0][1], pts[1][1]])
+                # A head guider stands on p1 or p2: put the label beyond it, on the side
+                # away from the leader, so that it covers no robot.
+                lx, ly = (poses[self.leader, :2] if self.leader is not None
+                          else (0.5 * (pts[0][0] + pts[1][0]), 0.5 * (pts[0][1] + pts[1][1])))
                 for lab, p in zip(self.vedf_labels, pts, strict=True):
-                    lab.set_position((p[0] + 0.3 * r, p[1] + 0.3 * r))
+                    ux, uy = p[0] - lx, p[1] - ly
+                    norm = math.hypot(ux, uy) or 1.0
+                    lab.set_position((p[0] + VEDF_LABEL_OFFSET * r * ux / norm,
+                                      p[1] + VEDF_LABEL_OFFSET * r * uy / norm))
         return self.artists()
 
 

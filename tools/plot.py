@@ -45,6 +45,7 @@ def render(record: Record, out: Path) -> Path:
     draw.style_axes(ax, box)
     draw.draw_static(ax, record)
     cols = draw.colours(record)
+    trail_cols = draw.trail_colours(record)
     r = g.robot_radius
     T = record.n_ticks
     ppm = draw.points_per_metre(fig, ax, box)
@@ -52,7 +53,9 @@ def render(record: Record, out: Path) -> Path:
     if T:
         for k, rid in enumerate(record.robot_ids):
             xy = record.robot_poses[:, k, :2]
-            ax.plot(xy[:, 0], xy[:, 1], color=cols[k], linewidth=0.9, alpha=0.85, zorder=2)
+            guider = record.roles[k] == "guider"
+            ax.plot(xy[:, 0], xy[:, 1], color=trail_cols[k], linewidth=0.7 if guider else 1.3,
+                    alpha=0.9, zorder=2.2 if guider else 2)
             ax.add_patch(
                 Circle(xy[0], r, facecolor="none", edgecolor=cols[k], linewidth=1.0, zorder=3)
             )
@@ -123,6 +126,10 @@ def render(record: Record, out: Path) -> Path:
         ),
         *draw.scene_handles(record),
     ]
+    if "guider" in record.roles:
+        head = draw.trail_colours(record)[record.roles.index("guider")]
+        label = "guider trails: dark at a row's head, light at its tail"
+        handles.append(Line2D([], [], color=head, linewidth=0.7, label=label))
     fig.legend(
         handles=handles,
         loc="lower center",
