@@ -119,6 +119,7 @@ def register(sub: Any) -> None:
     p.add_argument("out", help="directory to write the files to (made if missing)")
     p.add_argument("--count", type=int, default=10, help="how many layouts (default 10)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=cmd_layouts)
 
 
@@ -130,28 +131,41 @@ def cmd_layouts(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         print(f"swarm layouts: {out} exists and is not a directory", file=sys.stderr)
         return 2
+    from swarm_tools.progress import CountProgress
+
     rnd = random.Random(args.seed)
     files = []
-    for i in range(args.count):
-        for _ in range(_DRAWS):
-            name, text = layout(rnd, args.seed, i)
-            try:
-                load_scenario_text(text, name)
-                break
-            except ScenarioError:
-                continue  # e.g. a polygon drawn concave (2 in 6000): draw it again
-        else:  # a generator bug: say so, write nothing
-            print(f"swarm layouts: no valid layout number {i} in {_DRAWS} draws; nothing "
-                  "written", file=sys.stderr)
-            return 2
-        path = out / f"{name}.toml"
-        if path.exists():
-            print(f"swarm layouts: {path} exists; nothing written (choose another directory "
-                  "or seed)", file=sys.stderr)
-            return 2
-        files.append((path, text))
+    with CountProgress(args.count, "layouts: drawn and validated", quiet=args.quiet) as progress:
+        for i in range(args.count):
+            path_text = _draw_valid(rnd, args.seed, i, out)
+            if path_text is None:
+                return 2
+            files.append(path_text)
+            progress.advance()
     out.mkdir(parents=True, exist_ok=True)
     for path, text in files:
         path.write_text(text)
     print("\n".join(str(p) for p, _ in files))
     return 0
+
+
+def _draw_valid(rnd: random.Random, seed: int, i: int, out: Path) -> tuple[Path, str] | None:
+    """Layout number ``i``, drawn until it loads; None (and a message) if it never does
+    or its file exists already."""
+    for _ in range(_DRAWS):
+        name, text = layout(rnd, seed, i)
+        try:
+            load_scenario_text(text, name)
+            break
+        except ScenarioError:
+            continue  # e.g. a polygon drawn concave (2 in 6000): draw it again
+    else:  # a generator bug: say so, write nothing
+        print(f"swarm layouts: no valid layout number {i} in {_DRAWS} draws; nothing "
+              "written", file=sys.stderr)
+        return None
+    path = out / f"{name}.toml"
+    if path.exists():
+        print(f"swarm layouts: {path} exists; nothing written (choose another directory "
+              "or seed)", file=sys.stderr)
+        return None
+    return path, text
