@@ -15,6 +15,7 @@ import importlib
 import importlib.util
 import logging
 import os
+import signal
 import sys
 import threading
 from pathlib import Path
@@ -137,6 +138,10 @@ def main(argv: list[str] | None = None) -> int:
             # The watchdog loop ends when a signal sets `stop`.
             threading.Thread(target=stop_on_signal, daemon=True).start()
             agent.spin(parent=parent)
+            # Leaving already: a launcher's SIGTERM now must not kill the interpreter
+            # mid-shutdown (Python restores the default handlers as it finalizes).
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(sig, signal.SIG_IGN)
             log.info("exiting: %s", agent.exit_reason or "stopped")
             arm_exit_timer()
         return 0

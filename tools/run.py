@@ -39,6 +39,8 @@ log = logging.getLogger("swarm")
 
 #: Seconds an agent gets to exit after SIGTERM before it is SIGKILLed.
 TERM_GRACE = 3.0
+#: Seconds the agents get to leave on the world's end message before SIGTERM.
+OWN_EXIT_GRACE = 2.0
 
 
 def free_tcp_port() -> int:
@@ -206,6 +208,13 @@ class AgentProcesses:
     def stop_all(self) -> None:
         with self._lock:
             procs = list(self.procs.values())
+        # The world has announced the end: most agents are leaving on their own.
+        deadline = time.monotonic() + OWN_EXIT_GRACE
+        for p in procs:
+            try:
+                p.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                break
         for p in procs:
             if p.poll() is None:
                 p.send_signal(signal.SIGTERM)
