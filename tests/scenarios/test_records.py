@@ -28,6 +28,7 @@ def test_a_processes_run_writes_a_record_that_reads_back_to_its_exact_hash(
     assert record.parent.parent == tmp_path / "runs"
     assert record.parent.name.startswith("paper-one-obstacle-")
     assert Path(tmp_path / summary["plot"]).stat().st_size > 10_000
+    assert Path(summary["plot"]).name == "record-trajectories.png"  # as `swarm plot` names it
     rec = read_record(record)
     assert rec.damage is None and len(rec.ticks) == summary["ticks"] == 200
     assert recompute_hash(rec) == summary["trajectory_sha256"]
