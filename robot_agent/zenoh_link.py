@@ -45,6 +45,11 @@ class ConfigRefused(RuntimeError):
     """The world server answered, and refused this robot (unknown or duplicate id)."""
 
 
+#: How a world server's refusal of a config query begins; any other error reply
+#: (Zenoh's own "Timeout" when the world is slow to answer) is retried.
+REFUSAL_PREFIX = "refused: "
+
+
 def make_config(
     mode: str,
     connect: Sequence[str] = (),
@@ -106,8 +111,10 @@ def fetch_config(session: zenoh.Session, run: str, robot_id: str, timeout: float
                 except PacketError as exc:
                     raise RuntimeError(f"world server sent a bad config: {exc}") from None
             if reply.err is not None:
-                raise ConfigRefused(f"the world server refused {robot_id!r}: "
-                                    f"{reply.err.payload.to_string()}")
+                why = reply.err.payload.to_string()
+                if why.startswith(REFUSAL_PREFIX):
+                    raise ConfigRefused(f"the world server refused {robot_id!r}: "
+                                        f"{why.removeprefix(REFUSAL_PREFIX)}")
         time.sleep(0.1)
     raise TimeoutError(f"no world server answered {key} in {timeout:.0f} s")
 

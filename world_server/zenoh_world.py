@@ -25,6 +25,7 @@ import zenoh
 from robot_agent import keys
 from robot_agent.interfaces import AgentConfig
 from robot_agent.protocol import ActPacket, encode_config
+from robot_agent.zenoh_link import REFUSAL_PREFIX
 from world_server.loop import DropCounter, validate_act
 
 log = logging.getLogger("world_server")
@@ -68,14 +69,14 @@ class ZenohLink:
         rid = keys.robot_id_of(str(query.key_expr))
         data = self._configs.get(rid or "")
         if data is None:
-            query.reply_err(f"no robot {rid!r} in run {self.run!r}; its robots are "
-                            + ", ".join(self.ids))
+            query.reply_err(f"{REFUSAL_PREFIX}no robot {rid!r} in run {self.run!r}; its robots "
+                            "are " + ", ".join(self.ids))
             return
         with self._cond:
             taken = self.index[rid or ""] in self._alive
         if taken:
-            query.reply_err(f"robot {rid!r} of run {self.run!r} is already running "
-                            "(another agent holds its liveliness token)")
+            query.reply_err(f"{REFUSAL_PREFIX}robot {rid!r} of run {self.run!r} is already "
+                            "running (another agent holds its liveliness token)")
         else:
             query.reply(query.key_expr, data)
 
