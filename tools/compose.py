@@ -13,7 +13,12 @@ router, ``swarm router``, with a health check: its port accepts), ``world``
 ``../runs``) and one ``robot-<id>`` per robot, each a ``robot-agent``; all on
 one internal network, started once the router is healthy. The router and the
 agents restart on failure (an agent whose robot the scenario kills does not);
-the world does not: its exit status is the run's outcome. With ``--secure``
+the world does not: its exit status is the run's outcome. Compose resolves
+relative paths against the file's own folder, so the paths to the repository
+(build context, runs/) are computed from where the file is written (``-o``;
+the current folder for stdout), and a scenario given by path is mounted
+read-only into the world's container at ``/scenarios/<file name>``, which
+its command names. With ``--secure``
 every process gets its certificate, key and Zenoh config as Compose secrets
 (``/run/secrets/<file>``) from the directory ``swarm secure`` wrote.
 The image is built from deploy/Dockerfile.
@@ -23,8 +28,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from world_server.scenario import ScenarioError, load_scenario
@@ -50,13 +58,48 @@ def register(sub: Any) -> None:
     p.set_defaults(func=cmd_compose)
 
 
+#: The repository: the image's build context.
+REPO = Path(__file__).resolve().parent.parent
+#: Where a scenario file given by path appears inside the world's container.
+SCENARIO_MOUNT = "/scenarios"
+
+
+@dataclass(frozen=True)
+class Mounts:
+    """Host paths as the Compose file names them: relative to the file's own folder."""
+
+    context: str = ".."
+    """The repository, the image's build context."""
+    runs: str = "../runs"
+    """Where the world's record goes on the host."""
+    scenario: tuple[str, str] | None = None
+    """A scenario file given by path: (host path, path in the world's container)."""
+
+
+def _rel(target: Path, base: Path) -> str:
+    return Path(os.path.relpath(target.resolve(), base.resolve())).as_posix()
+
+
+def mounts_for(base: Path, scenario_file: Path | None = None) -> Mounts:
+    """The mounts of a Compose file written into folder ``base``."""
+    inside = None
+    if scenario_file is not None:
+        inside = (_rel(scenario_file, base), f"{SCENARIO_MOUNT}/{scenario_file.name}")
+    return Mounts(_rel(REPO, base), _rel(REPO / "runs", base), inside)
+
+
 def services(name: str, robot_ids: Sequence[str], scenario_arg: str, image: str,
-             secure: bool = False, killed: Sequence[str] = ()) -> dict[str, dict[str, Any]]:
+             secure: bool = False, killed: Sequence[str] = (),
+             mounts: Mounts = Mounts()) -> dict[str, dict[str, Any]]:
     """Every service of the run: its command, dependencies, secrets and policies."""
     proto = "tls" if secure else "tcp"
+    volumes = [f"{mounts.runs}:/runs"]
+    if mounts.scenario is not None:
+        volumes.append(f"{mounts.scenario[0]}:{mounts.scenario[1]}:ro")
+        scenario_arg = mounts.scenario[1]
     base: dict[str, Any] = {
         "image": image,
-        "build": {"context": "..", "dockerfile": "deploy/Dockerfile"},
+        "build": {"context": mounts.context, "dockerfile": "deploy/Dockerfile"},
         "networks": ["swarm"],
     }
     healthy = {"router": {"condition": "service_healthy"}}
@@ -87,7 +130,7 @@ def services(name: str, robot_ids: Sequence[str], scenario_arg: str, image: str,
             "command": ["world-server", scenario_arg, "--connect", f"{proto}/router:{PORT}",
                         *zenoh("world"), "--record", f"/runs/{name}.mcap", "--json"],
             "depends_on": healthy,
-            "volumes": ["../runs:/runs"],
+            "volumes": volumes,
             "restart": "no",
             **creds("world"),
         },
@@ -106,9 +149,9 @@ def services(name: str, robot_ids: Sequence[str], scenario_arg: str, image: str,
 
 def compose_document(name: str, robot_ids: Sequence[str], scenario_arg: str, image: str,
                      secure: bool = False, secrets_dir: str = "secure",
-                     killed: Sequence[str] = ()) -> dict[str, Any]:
+                     killed: Sequence[str] = (), mounts: Mounts = Mounts()) -> dict[str, Any]:
     doc: dict[str, Any] = {
-        "services": services(name, robot_ids, scenario_arg, image, secure, killed),
+        "services": services(name, robot_ids, scenario_arg, image, secure, killed, mounts),
         "networks": {"swarm": {"internal": True}},
     }
     if secure:
@@ -133,11 +176,12 @@ def _yaml(value: Any, indent: int = 0) -> list[str]:
 
 def compose_yaml(name: str, robot_ids: Sequence[str], scenario_arg: str, image: str,
                  secure: bool = False, secrets_dir: str = "secure",
-                 killed: Sequence[str] = ()) -> str:
+                 killed: Sequence[str] = (), mounts: Mounts = Mounts()) -> str:
     flag = " --secure" if secure else ""
     head = (f"# Generated by `swarm compose {scenario_arg}{flag}`: a Zenoh router, the world "
             f"server and {len(robot_ids)} robot agents.\n")
-    doc = compose_document(name, robot_ids, scenario_arg, image, secure, secrets_dir, killed)
+    doc = compose_document(name, robot_ids, scenario_arg, image, secure, secrets_dir, killed,
+                           mounts)
     return head + "\n".join(_yaml(doc)) + "\n"
 
 
@@ -147,8 +191,11 @@ def cmd_compose(args: argparse.Namespace) -> int:
     except ScenarioError as exc:
         print(f"swarm compose: {exc}", file=sys.stderr)
         return 2
+    base = Path(args.output).parent if args.output else Path.cwd()
+    scenario_file = None if scenario.source.startswith("builtin:") else Path(args.scenario)
     text = compose_yaml(scenario.name, list(scenario.robot_ids()), args.scenario, args.image,
-                        args.secure, args.secrets_dir, [k.robot for k in scenario.faults.kill])
+                        args.secure, args.secrets_dir, [k.robot for k in scenario.faults.kill],
+                        mounts_for(base, scenario_file))
     if args.output:
         with open(args.output, "w") as f:
             f.write(text)

@@ -257,6 +257,7 @@ def register(sub: Any) -> None:
                    help=f"comma-separated kinds, drawn in turn (default all: {','.join(KINDS)})")
     p.add_argument("--mirror", action="store_true",
                    help="also write each layout's mirror image (NAME-mirror.toml)")
+    p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=cmd_layouts)
 
 
@@ -287,23 +288,28 @@ def cmd_layouts(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         print(f"swarm layouts: {out} exists and is not a directory", file=sys.stderr)
         return 2
+    from swarm_tools.progress import CountProgress
+
     rnd = random.Random(args.seed)
     files = []
-    for i in range(args.count):
-        lay = _draw(rnd, args.seed, i, kinds)
-        if lay is None:  # a generator bug: say so, write nothing
-            print(f"swarm layouts: no valid layout number {i} in {_DRAWS} draws; nothing "
-                  "written", file=sys.stderr)
-            return 2
-        for one in (lay, mirror(lay)) if args.mirror else (lay,):
-            path = out / f"{one.name}.toml"
-            if path.exists():
-                print(f"swarm layouts: {path} exists; nothing written (choose another "
-                      "directory or seed)", file=sys.stderr)
+    with CountProgress(args.count, "layouts: drawn and validated", quiet=args.quiet) as progress:
+        for i in range(args.count):
+            lay = _draw(rnd, args.seed, i, kinds)
+            if lay is None:  # a generator bug: say so, write nothing
+                print(f"swarm layouts: no valid layout number {i} in {_DRAWS} draws; nothing "
+                      "written", file=sys.stderr)
                 return 2
-            files.append((path, render(one)))
+            for one in (lay, mirror(lay)) if args.mirror else (lay,):
+                path = out / f"{one.name}.toml"
+                if path.exists():
+                    print(f"swarm layouts: {path} exists; nothing written (choose another "
+                          "directory or seed)", file=sys.stderr)
+                    return 2
+                files.append((path, render(one)))
+            progress.advance()
     out.mkdir(parents=True, exist_ok=True)
     for path, text in files:
         path.write_text(text)
     print("\n".join(str(p) for p, _ in files))
     return 0
+

@@ -1,4 +1,4 @@
-"""``swarm plot RECORD [-o PNG]``: every trajectory of a run on the arena (the paper's Fig. 9)."""
+"""``swarm plot RECORD [-o FILE]``: every trajectory of a run on the arena (the paper's Fig. 9)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from pathlib import Path
 
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
-from swarm_tools import draw
+from swarm_tools import draw, figures
 from swarm_tools.record import Record, load
 
 from world_server.recorder import ROLE_COLOURS
@@ -19,12 +19,17 @@ WIDTH_IN = 12.0
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "plot",
-        help="PNG of every robot's and object's trajectory",
+        help="picture of every robot's and object's trajectory (PNG, PDF or SVG)",
         description="Draw the arena, obstacles, goal and every robot's and object's "
         "trajectory, coloured by role, with start (hollow) and end (filled) markers.",
     )
     p.add_argument("record", help="run record (.mcap)")
-    p.add_argument("-o", "--output", help="PNG to write (default: the record's path with .png)")
+    p.add_argument(
+        "-o",
+        "--output",
+        help="file to write; .png, .pdf or .svg chooses the format "
+        "(default: <record>-trajectories.png beside the record)",
+    )
     p.set_defaults(func=run)
 
 
@@ -40,6 +45,7 @@ def render(record: Record, out: Path) -> Path:
     draw.style_axes(ax, box)
     draw.draw_static(ax, record)
     cols = draw.colours(record)
+    trail_cols = draw.trail_colours(record)
     r = g.robot_radius
     T = record.n_ticks
     ppm = draw.points_per_metre(fig, ax, box)
@@ -47,7 +53,9 @@ def render(record: Record, out: Path) -> Path:
     if T:
         for k, rid in enumerate(record.robot_ids):
             xy = record.robot_poses[:, k, :2]
-            ax.plot(xy[:, 0], xy[:, 1], color=cols[k], linewidth=0.9, alpha=0.85, zorder=2)
+            guider = record.roles[k] == "guider"
+            ax.plot(xy[:, 0], xy[:, 1], color=trail_cols[k], linewidth=0.7 if guider else 1.3,
+                    alpha=0.9, zorder=2.2 if guider else 2)
             ax.add_patch(
                 Circle(xy[0], r, facecolor="none", edgecolor=cols[k], linewidth=1.0, zorder=3)
             )
@@ -118,6 +126,10 @@ def render(record: Record, out: Path) -> Path:
         ),
         *draw.scene_handles(record),
     ]
+    if "guider" in record.roles:
+        head = draw.trail_colours(record)[record.roles.index("guider")]
+        label = "guider trails: dark at a row's head, light at its tail"
+        handles.append(Line2D([], [], color=head, linewidth=0.7, label=label))
     fig.legend(
         handles=handles,
         loc="lower center",
@@ -131,7 +143,7 @@ def render(record: Record, out: Path) -> Path:
         f"({record.n_ticks} ticks), {draw.outcome(record)}",
         fontsize=10,
     )
-    draw.save_png(fig, out)
+    figures.save_figure(fig, out)
     return out
 
 
@@ -145,7 +157,12 @@ def run(args: argparse.Namespace) -> int:
             f"swarm plot: warning: {record.damage}; plotting the {record.n_ticks} readable ticks",
             file=sys.stderr,
         )
-    out = Path(args.output) if args.output else draw.default_output(args.record, ".png")
+    out = Path(args.output) if args.output else figures.default_name(args.record, "trajectories")
+    try:
+        figures.figure_format(out)
+    except figures.FigureFormatError as exc:
+        print(f"swarm plot: {exc}", file=sys.stderr)
+        return 2
     try:
         render(record, out)
     except OSError as exc:

@@ -14,7 +14,8 @@ per process (``<name>.json5``). The bus enforces the rules, in the router:
 
 * robot X may subscribe to its own ``sense``, ``config`` (a query) and
   ``fault`` keys and publish its own ``act``, ``alive`` (a liveliness token)
-  and ``stats`` (a queryable);
+  and ``stats`` (a queryable), and hear its world's end (``world/end``, and
+  the liveliness token ``world/alive``);
 * the world may do anything under ``swarm/<run>/``: it publishes every
   ``sense``, subscribes to every ``act``, answers every ``config``;
 * an observer (``--observer recorder``) may only subscribe to the monitoring
@@ -199,6 +200,9 @@ _PUBLISH = (("ingress", ("put", "delete")),)
 _QUERY = (("ingress", ("query",)), ("egress", ("reply",)))
 _QUERYABLE = (("ingress", ("declare_queryable", "reply")), ("egress", ("query",)))
 _TOKEN = (("ingress", ("liveliness_token",)),)
+#: Watching a liveliness token: told of it (and of its end), and asking who holds it.
+_WATCH = (("ingress", ("declare_liveliness_subscriber", "liveliness_query")),
+          ("egress", ("liveliness_token", "reply")))
 #: The router tells a publisher's session which subscribers match (so that it
 #: sends only what someone reads) and a querier's which queryables: the world's
 #: are on wildcard keys, so a robot must be told of those wildcard declarations.
@@ -242,6 +246,8 @@ def access_control(run: str, robot_ids: Sequence[str], observers: Sequence[str] 
             (_PUBLISH, keys.act_key(run, rid)),
             (_TOKEN, keys.alive_key(run, rid)),
             (_QUERYABLE, keys.stats_key(run, rid)),
+            (_SUBSCRIBE, keys.world_end_key(run)),
+            (_WATCH, keys.world_alive_key(run)),
             (_SEE_SUBSCRIBER, keys.all_acts(run)),
             (_SEE_QUERYABLE, keys.all_configs(run)),
         ])
