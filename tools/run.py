@@ -41,6 +41,9 @@ log = logging.getLogger("swarm")
 
 #: Seconds an agent gets to exit after SIGTERM before it is SIGKILLed.
 TERM_GRACE = 3.0
+#: The same after a SIGINT/SIGTERM of the launcher: an agent stuck in its step
+#: (or already leaving, which ignores SIGTERM) is SIGKILLed well inside 2 s.
+INTERRUPTED_TERM_GRACE = 0.5
 #: Seconds the agents get to leave on the world's end message before SIGTERM.
 OWN_EXIT_GRACE = 2.0
 
@@ -224,11 +227,14 @@ class AgentProcesses:
     def pids(self) -> list[int]:
         return [p.pid for p in self.procs.values()]
 
-    def stop_all(self) -> None:
+    def stop_all(self, own_exit: float = OWN_EXIT_GRACE, term_grace: float = TERM_GRACE
+                 ) -> None:
+        """Wait ``own_exit`` s for the agents to leave on the world's end, then SIGTERM
+        (and SIGKILL after ``term_grace`` s) the rest."""
         with self._lock:
             procs = list(self.procs.values())
         # The world has announced the end: most agents are leaving on their own.
-        deadline = time.monotonic() + OWN_EXIT_GRACE
+        deadline = time.monotonic() + own_exit
         for p in procs:
             try:
                 p.wait(max(0.0, deadline - time.monotonic()))
@@ -237,7 +243,7 @@ class AgentProcesses:
         for p in procs:
             if p.poll() is None:
                 p.send_signal(signal.SIGTERM)
-        deadline = time.monotonic() + TERM_GRACE
+        deadline = time.monotonic() + term_grace
         for p in procs:
             try:
                 p.wait(max(0.0, deadline - time.monotonic()))
@@ -350,7 +356,10 @@ def run_processes(
         except StartupError as exc:
             raise StartupError(f"{exc} (agent logs: {logs})") from None
     finally:
-        agents.stop_all()
+        if options.should_stop():  # interrupted: the run must end within 2 s of the signal
+            agents.stop_all(own_exit=0.0, term_grace=INTERRUPTED_TERM_GRACE)
+        else:
+            agents.stop_all()
         session.close()
         if secure_dir is not None:
             shutil.rmtree(secure_dir, ignore_errors=True)

@@ -56,7 +56,15 @@ def test_a_robot_is_granted_its_own_keys_only() -> None:
     granted = {(r["flows"][0], m, k) for rid in policy["rules"] for r in [rules[rid]]
                for m in r["messages"] for k in r["key_exprs"]}
     mine = keys.robot_prefix("r1", "G1") + "/"
+    world = {keys.world_end_key("r1"), keys.world_alive_key("r1")}  # the run's end, read-only
     for flow, message, key in granted:
+        if key in world:
+            assert message in ("declare_subscriber", "put", "delete", "liveliness_token",
+                               "declare_liveliness_subscriber", "liveliness_query", "reply")
+            assert (flow == "ingress") == (message in ("declare_subscriber",
+                                                        "declare_liveliness_subscriber",
+                                                        "liveliness_query"))
+            continue
         if message in ("put", "delete") and flow == "ingress":
             assert key == keys.act_key("r1", "G1")
         elif message == "declare_subscriber" and flow == "egress":
