@@ -1,8 +1,8 @@
 """The hostile tester's attacks on a run's bus, open and with ``--secure``.
 
 Without ``--secure`` the first test documents what any client on the network
-can do: read every robot's sense stream and the leader's config, steer G3 with
-forged acts, kill G5. A far-future forged sense packet no longer stalls the
+can do: read every robot's sense stream (and the leader's config, until the
+leader holds its id), steer G3 with forged acts, kill G5. A far-future forged sense packet no longer stalls the
 run (the agent refuses a jump no silence paid for). With ``--secure`` the
 router refuses all of it: a client without a certificate of the run's CA
 cannot connect, and one holding robot G3's credentials receives nothing of
@@ -113,9 +113,13 @@ class Attacker:
         for t in range(tick, tick + 40):
             s.put(keys.act_key(run, "G4"), act_packet("G4", t))
 
-    def leader_config(self) -> bool:
-        replies = list(self.session.get(keys.config_key(self.run, "L"), timeout=3.0))
-        return any(r.ok is not None for r in replies)
+    def leader_config(self) -> str | None:
+        """What a query for L's config gets: ``"config"``, the world's refusal, or None."""
+        for r in self.session.get(keys.config_key(self.run, "L"), timeout=3.0):
+            if r.ok is not None:
+                return "config"
+            return r.err.payload.to_string()
+        return None
 
     def stop(self) -> None:
         for sub in self._subs:
@@ -146,7 +150,10 @@ def test_an_open_bus_lets_any_client_read_steer_and_kill(clean_hash: str,
     finally:
         session.close()
     summary, _ = finish(launcher, tmp_path / "err")
-    assert attacker.sniffed > 0 and got_config  # G4's sense stream, L's map and team
+    assert attacker.sniffed > 0  # G4's sense stream
+    # L's config (map, team, gains) is refused only because L holds its id by then:
+    # a client that asks before L starts gets it.
+    assert got_config is not None and "already" in got_config, got_config
     assert summary["agent_exit_codes"]["G5"] == -9  # it SIGKILLed itself on order
     assert summary["trajectory_sha256"] != clean_hash  # G3 (and G4) were steered
     # One forged sense packet 150 ticks ahead cost G4 nothing: no stalled lockstep.
@@ -192,7 +199,7 @@ def test_secure_refuses_every_attack_and_keeps_the_clean_trajectory(
     finally:
         monitor.close()
     summary, err = finish(launcher, tmp_path / "err")
-    assert attacker.sniffed == 0 and attacker.forged == 0 and not got_config
+    assert attacker.sniffed == 0 and attacker.forged == 0 and got_config is None
     assert summary["agent_exit_codes"]["G5"] == 0
     assert summary["dropped_packets"]["timeouts"] == 0
     assert summary["trajectory_sha256"] == clean_hash
