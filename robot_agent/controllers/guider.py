@@ -428,6 +428,22 @@ def line_up(sx: float, sy: float, heading: float, v: float, omega: float, phi: f
     return Command(vc, wc)
 
 
+def _take_order(s: GuiderState, p: Payload) -> GuiderState:
+    """The state after an order for this guider (a newer one than it executed)."""
+    if p["n"] <= s.order_n:
+        return s
+    o = radio.Order.decode(p)
+    if o is None:
+        return s
+    if o.cmd == "fic":
+        return replace(s, mode=FIC, style=o.style, target_row=o.row, gamma=o.gamma, phi=o.phi,
+                       order_n=o.n, ticks=0, lost=-1 if o.lane else ALIGN, lane=o.lane, wp=0,
+                       dx=0.0, dy=0.0, ref=o.ref, auto=o.auto, goal=o.goal, fix=None,
+                       near=math.inf, stall=0)
+    return replace(s, mode=LINE, target_row=o.row, gamma=o.gamma, phi=o.phi, order_n=o.n,
+                   ticks=0, ref=o.ref, fix=None)
+
+
 class GuiderController:
     """The guider's controller (see the module docstring)."""
 
@@ -450,29 +466,7 @@ class GuiderController:
                                                   percept.tick, g.retry_ticks)
         s = state
         for o in mine:
-            n = o["n"]
-            if n <= s.order_n:
-                continue
-            cmd = o.get("cmd")
-            if cmd == "fic":
-                raw_lane = o.get("lane") or []
-                lane = tuple((float(p[0]), float(p[1])) for p in raw_lane
-                             if isinstance(p, list) and len(p) == 2)
-                ref = "P" if o.get("ref") == "P" else "L"
-                raw_goal = o.get("goal")
-                goal = None
-                if isinstance(raw_goal, list) and len(raw_goal) == 2 \
-                        and all(isinstance(v, (int, float)) for v in raw_goal):
-                    goal = (float(raw_goal[0]), float(raw_goal[1]))
-                s = replace(s, mode=FIC, style=int(o["style"]), target_row=int(o["row"]),
-                            gamma=float(o["gamma"]), phi=float(o["phi"]), order_n=n, ticks=0,
-                            lost=-1 if lane else ALIGN, lane=lane, wp=0, dx=0.0, dy=0.0,
-                            ref=ref, auto=bool(o.get("auto")) and bool(lane), goal=goal,
-                            fix=None, near=math.inf, stall=0)
-            elif cmd == "line":
-                s = replace(s, mode=LINE, target_row=int(o["row"]), gamma=float(o["gamma"]),
-                            phi=float(o["phi"]), order_n=n, ticks=0,
-                            ref="P" if o.get("ref") == "P" else "L", fix=None)
+            s = _take_order(s, o)
         angles = config.robot.sensor_angles
         cmd_out = Command(0.0, 0.0)
         if s.mode != STOP_S:
@@ -550,8 +544,8 @@ class GuiderController:
             cmd_out = follow_in_contact(percept.ranges, angles, s.style, g, s.lost, config.dt,
                                            percept.neighbours)
         # the row field: its row, or while it travels the row it is bound for
-        own: radio.Entry = (me, radio.CODES[s.mode], s.row if s.mode == STOP_S else s.target_row,
-                            s.order_n, 0)
+        own = radio.Entry(me, radio.CODES[s.mode], s.row if s.mode == STOP_S else s.target_row,
+                          s.order_n, 0)
         table = radio.merge_gossip(s.gossip, percept.inbox, own, g.dead_ticks)
         s = replace(s, relayed=relayed, gossip=table, ticks=s.ticks + 1)
         outbox: list[Payload] = [radio.gossip_payload(table, g.dead_ticks)]

@@ -474,6 +474,26 @@ def _reaches(ok: npt.NDArray[np.bool_], s: tuple[int, int], t: tuple[int, int]) 
     return True
 
 
+def _grid_room(smap: StaticMap, discs: tuple[tuple[float, float, float], ...], need: float,
+               prefer: float, cell: float) -> np.ndarray:
+    """Each grid cell's room for :func:`grid_route`: its clearance from the
+    map beyond ``need``, and from each disc (x, y, radius)."""
+    room = _map_field(smap, cell) - need
+    nx, ny = room.shape
+    xs = (np.arange(nx) + 0.5) * cell
+    ys = (np.arange(ny) + 0.5) * cell
+    for cx, cy, rad in discs:
+        i0 = max(0, int((cx - rad - prefer) / cell))
+        i1 = min(nx, int((cx + rad + prefer) / cell) + 2)
+        j0 = max(0, int((cy - rad - prefer) / cell))
+        j1 = min(ny, int((cy + rad + prefer) / cell) + 2)
+        if i0 >= i1 or j0 >= j1:
+            continue
+        near = np.hypot(xs[i0:i1, None] - cx, ys[None, j0:j1] - cy) - rad
+        room[i0:i1, j0:j1] = np.minimum(room[i0:i1, j0:j1], near)
+    return room
+
+
 def grid_route(smap: StaticMap, start: Point, goal: Point,
                discs: tuple[tuple[float, float, float], ...], need: float, prefer: float,
                escape: float, cell: float) -> tuple[Point, ...] | None:
@@ -489,19 +509,8 @@ def grid_route(smap: StaticMap, start: Point, goal: Point,
     neighbour). The grid path is then pulled straight wherever a straight leg
     has as much room (up to ``prefer``) as the cells it replaces. Returns the
     waypoints after ``start``, ending at ``goal``."""
-    room = _map_field(smap, cell) - need
+    room = _grid_room(smap, discs, need, prefer, cell)
     nx, ny = room.shape
-    xs = (np.arange(nx) + 0.5) * cell
-    ys = (np.arange(ny) + 0.5) * cell
-    for cx, cy, rad in discs:
-        i0 = max(0, int((cx - rad - prefer) / cell))
-        i1 = min(nx, int((cx + rad + prefer) / cell) + 2)
-        j0 = max(0, int((cy - rad - prefer) / cell))
-        j1 = min(ny, int((cy + rad + prefer) / cell) + 2)
-        if i0 >= i1 or j0 >= j1:
-            continue
-        near = np.hypot(xs[i0:i1, None] - cx, ys[None, j0:j1] - cy) - rad
-        room[i0:i1, j0:j1] = np.minimum(room[i0:i1, j0:j1], near)
 
     def index(p: Point) -> tuple[int, int]:
         return (min(nx - 1, max(0, int(p[0] / cell))), min(ny - 1, max(0, int(p[1] / cell))))
@@ -523,6 +532,17 @@ def grid_route(smap: StaticMap, start: Point, goal: Point,
                 ok[i + 1, j + 1] = True
     if not _reaches(ok, (s[0] + 1, s[1] + 1), (t[0] + 1, t[1] + 1)):
         return None
+    cells = _grid_astar(ok, room, s, t, prefer, cell)
+    pts = [start, *(((i + 0.5) * cell, (j + 0.5) * cell) for i, j in cells[1:-1]), goal]
+    return _pull_straight(pts, [rl[i][j] for i, j in cells], rl, prefer, cell)
+
+
+def _grid_astar(ok: np.ndarray, room: np.ndarray, s: tuple[int, int], t: tuple[int, int],
+                prefer: float, cell: float) -> list[tuple[int, int]]:
+    """:func:`grid_route`'s A* from cell ``s`` to ``t`` over the passable
+    cells ``ok`` (bordered), the cells of the path, ``s`` first; ``t`` must be
+    reachable."""
+    nx, ny = room.shape
     my = ny + 2
     passable: list[bool] = ok.ravel().tolist()
     # A step's cost factor and the cell's distance to the goal, as the
@@ -560,9 +580,15 @@ def grid_route(smap: StaticMap, start: Point, goal: Point,
     flat = [tk]
     while flat[-1] != sk:
         flat.append(prev[flat[-1]])
-    cells = [(k // my - 1, k % my - 1) for k in reversed(flat)]
-    pts = [start, *(((i + 0.5) * cell, (j + 0.5) * cell) for i, j in cells[1:-1]), goal]
-    rooms = [rl[i][j] for i, j in cells]
+    return [(k // my - 1, k % my - 1) for k in reversed(flat)]
+
+
+def _pull_straight(pts: list[Point], rooms: list[float], rl: list[list[float]], prefer: float,
+                   cell: float) -> tuple[Point, ...]:
+    """The grid path ``pts`` (cell rooms ``rooms``; ``rl`` the room grid)
+    pulled straight wherever a straight leg has as much room, up to
+    ``prefer``, as the cells it replaces; the waypoints after the first."""
+    nx, ny = len(rl), len(rl[0])
 
     def straight(a: int, b: int) -> bool:
         low = min(min(rooms[a:b + 1]), prefer) - 1e-9

@@ -188,10 +188,9 @@ class PusherController:
         wall_n, wall = state.wall_n, state.wall
         wall_run = state.wall_run - abs(percept.v) * config.dt
         for o in mine:
-            sides, run = o.get("sides"), o.get("run")
-            if o.get("cmd") == "wall" and o["n"] > wall_n and isinstance(sides, int) \
-                    and isinstance(run, (int, float)):  # a malformed order is ignored
-                wall_n, wall, wall_run = o["n"], sides, float(run)
+            wo = radio.WallOrder.decode(o)  # None for a malformed order: ignored
+            if wo is not None and wo.n > wall_n:
+                wall_n, wall, wall_run = wo.n, wo.sides, wo.run
         if wall_run > 0.0:
             # an obstacle the rays cannot reach (just beyond s_max) but the
             # leader's map puts beside this side: it walls the side too
@@ -207,7 +206,7 @@ class PusherController:
         mode = PUSHING if (fl and fr and not packed) else STOP_S
         ticks = state.ticks + 1 if mode == state.mode else 0
         bits = (radio.FLANK_LEFT if fl else 0) | (radio.FLANK_RIGHT if fr else 0)
-        own: radio.Entry = (radio.PUSHER, radio.CODES[mode], bits, wall_n, 0)
+        own = radio.PusherReport(radio.CODES[mode], bits, wall_n, 0).entry()
         table = radio.merge_gossip(state.gossip, percept.inbox, own, g.dead_ticks)
         out = (radio.gossip_payload(table, g.dead_ticks), *relay)
         lead_dir = state.lead_dir if lead is None else wrap(percept.heading + lead.bearing)

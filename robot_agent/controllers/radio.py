@@ -59,7 +59,8 @@ Payloads (msgpack-able dicts, finite numbers only, kept small):
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, NamedTuple
 
 from robot_agent.interfaces import Message, Payload
 
@@ -79,9 +80,61 @@ KEEP_AGES = 4
 #: Orders are not relayed beyond this many hops (a row of 7 at 2 robots a hop needs 4).
 MAX_HOPS = 12
 
-#: A gossip entry: (id, state code, row, last order number, age in ticks).
-Entry = tuple[str, int, int, int, int]
+class Entry(NamedTuple):
+    """One robot's gossip entry, as it travels in ``{"kind": "gs", "t": [...]}``
+    (the five fields in this order on the wire)."""
+
+    id: str
+    code: int
+    """FSM state code (:data:`CODES`)."""
+    row: int
+    """A guider's row (while it travels: the row it is bound for); in the
+    pusher's entry, its flank bits (read it as a :class:`PusherReport`)."""
+    n: int
+    """The number of the last order it executed (-1 before any)."""
+    age: int
+    """Ticks since the robot itself said it (0 from the robot, +1 per hop and tick)."""
+
+
 Table = tuple[Entry, ...]
+
+#: Builds an :class:`Entry` from a tuple of its five fields without the
+#: NamedTuple constructor's Python-level call (the gossip merge is hot).
+_entry = tuple.__new__
+
+
+class PusherReport(NamedTuple):
+    """The pusher's gossip entry read by field: ``(PUSHER, code, flanks, wall_n, age)``."""
+
+    code: int
+    """FSM state code (:data:`CODES`)."""
+    flanks: int
+    """:data:`FLANK_RIGHT` and/or :data:`FLANK_LEFT`: its sides that are flanked."""
+    wall_n: int
+    """The number of the last wall order it executed (-1 before any)."""
+    age: int
+    """Ticks since the pusher said it."""
+
+    @staticmethod
+    def of(e: Entry) -> PusherReport:
+        return PusherReport(e.code, e.row, e.n, e.age)
+
+    def entry(self) -> Entry:
+        return Entry(PUSHER, self.code, self.flanks, self.wall_n, self.age)
+
+    @property
+    def right(self) -> bool:
+        """Its right side (row 1's) is flanked."""
+        return bool(self.flanks & FLANK_RIGHT)
+
+    @property
+    def left(self) -> bool:
+        """Its left side (row 2's) is flanked."""
+        return bool(self.flanks & FLANK_LEFT)
+
+    @property
+    def stopped(self) -> bool:
+        return self.code == CODES["stop"]
 
 
 def merge_gossip(table: Table, inbox: Iterable[Message], own: Entry | None,
@@ -93,7 +146,8 @@ def merge_gossip(table: Table, inbox: Iterable[Message], own: Entry | None,
     :func:`gossip_payload` callers that filter on age. Result is sorted by id,
     so the outcome does not depend on message order.
     """
-    best: dict[str, Entry] = {e[0]: (e[0], e[1], e[2], e[3], e[4] + 1) for e in table}
+    best: dict[str, Entry] = {e[0]: _entry(Entry, (e[0], e[1], e[2], e[3], e[4] + 1))
+                              for e in table}
     get = best.get
     for m in inbox:
         p = m.payload
@@ -120,14 +174,14 @@ def merge_gossip(table: Table, inbox: Iterable[Message], own: Entry | None,
             if cur is not None and age > cur[4]:
                 continue
             if type(code) is int and type(row) is int and type(n) is int:
-                best[gid] = (gid, code, row, n, age)
+                best[gid] = _entry(Entry, (gid, code, row, n, age))
                 continue
             try:
-                best[gid] = (gid, int(code), int(row), int(n), age)
+                best[gid] = _entry(Entry, (gid, int(code), int(row), int(n), age))
             except (TypeError, ValueError):
                 continue
     if own is not None:
-        best[own[0]] = own
+        best[own[0]] = own if type(own) is Entry else _entry(Entry, tuple(own))
     keep = KEEP_AGES * max_age
     return tuple(e for _, e in sorted(best.items()) if e[4] <= keep)
 
@@ -144,30 +198,110 @@ def entry(table: Table, robot_id: str) -> Entry | None:
     return None
 
 
+Point = tuple[float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class Order:
+    """An order of the leader to a guider (Alg. 4): E1G (``fic``) or E2G (``line``)."""
+
+    to: str
+    n: int
+    """Order number, unique and increasing."""
+    cmd: str
+    """``fic`` (follow in contact) or ``line`` (line up)."""
+    row: int
+    """The row (slot) the guider will join: 1 or 2."""
+    style: int
+    """The side it keeps its boundary on while following (+1: left, the 1st
+    row's rule; -1: right, the 2nd row's): the lane's ``Side.style``
+    (:mod:`robot_agent.controllers.formation`). A ``line`` order's is not read (0)."""
+    gamma: float
+    """The leader's target heading, map frame, rad."""
+    phi: float
+    """VEDF rotation of eq. (8), map frame, rad."""
+    lane: tuple[Point, ...] = ()
+    """``fic`` only: waypoints, map-frame offsets from where the receiver stands, m."""
+    ref: str = "L"
+    """``P``: the reference point is beside the pusher (a rear fill)."""
+    auto: bool = False
+    """It lines up by itself at the lane's end."""
+    goal: Point | None = None
+    """The leader's estimate of that point, an offset like the lane's, m."""
+
+    def encode(self) -> dict[str, Any]:
+        """The payload (hop 0)."""
+        p: dict[str, Any] = {"kind": "order", "to": self.to, "n": self.n, "cmd": self.cmd,
+                             "row": self.row, "style": self.style, "gamma": float(self.gamma),
+                             "phi": float(self.phi), "hop": 0}
+        if self.ref != "L":
+            p["ref"] = self.ref
+        if self.auto:
+            p["auto"] = True
+        if self.goal is not None:
+            p["goal"] = [round(float(self.goal[0]), 4), round(float(self.goal[1]), 4)]
+        if self.lane:
+            p["lane"] = [[round(float(a), 4), round(float(b), 4)] for a, b in self.lane]
+        return p
+
+    @staticmethod
+    def decode(p: Payload) -> Order | None:
+        """The order in a payload :func:`relay_orders` gave its receiver; None
+        for a wall order or a command this type does not carry. A malformed
+        ``lane`` point or ``goal`` is left out; ``auto`` needs a lane."""
+        cmd = p.get("cmd")
+        if cmd not in ("fic", "line"):
+            return None
+        lane: tuple[Point, ...] = ()
+        goal: Point | None = None
+        if cmd == "fic":
+            lane = tuple((float(q[0]), float(q[1])) for q in p.get("lane") or []
+                         if isinstance(q, list) and len(q) == 2)
+            g = p.get("goal")
+            if isinstance(g, list) and len(g) == 2 and all(isinstance(v, (int, float)) for v in g):
+                goal = (float(g[0]), float(g[1]))
+        return Order(to=str(p.get("to")), n=p["n"], cmd=cmd, row=int(p["row"]),
+                     style=int(p["style"]) if cmd == "fic" else 0,
+                     gamma=float(p["gamma"]), phi=float(p["phi"]), lane=lane,
+                     ref="P" if p.get("ref") == "P" else "L",
+                     auto=bool(p.get("auto")) and bool(lane), goal=goal)
+
+
 def order(to: str, n: int, cmd: str, row: int, style: int, gamma: float,
           phi: float, lane: Sequence[tuple[float, float]] = (), ref: str = "L",
           auto: bool = False, goal: tuple[float, float] | None = None) -> dict[str, Any]:
-    """An order payload as the leader sends it (hop 0). ``lane`` (E1G only):
-    waypoints as map-frame offsets from the receiver's position, m. ``ref``
-    ``P`` and ``auto``: a rear fill (see the module docstring)."""
-    p: dict[str, Any] = {"kind": "order", "to": to, "n": n, "cmd": cmd, "row": row,
-                         "style": style, "gamma": float(gamma), "phi": float(phi), "hop": 0}
-    if ref != "L":
-        p["ref"] = ref
-    if auto:
-        p["auto"] = True
-    if goal is not None:
-        p["goal"] = [round(float(goal[0]), 4), round(float(goal[1]), 4)]
-    if lane:
-        p["lane"] = [[round(float(a), 4), round(float(b), 4)] for a, b in lane]
-    return p
+    """An order payload as the leader sends it (hop 0): :meth:`Order.encode`."""
+    return Order(to, n, cmd, row, style, gamma, phi, tuple(lane), ref, auto, goal).encode()
+
+
+@dataclass(frozen=True, slots=True)
+class WallOrder:
+    """A wall order for the pusher: ``sides`` (flank bits) are walled for the
+    next ``run`` metres of its travel."""
+
+    n: int
+    sides: int
+    run: float
+    """m."""
+
+    def encode(self) -> dict[str, Any]:
+        """The payload (hop 0)."""
+        return {"kind": "order", "to": PUSHER, "n": self.n, "cmd": "wall",
+                "sides": int(self.sides), "run": round(float(self.run), 4), "hop": 0}
+
+    @staticmethod
+    def decode(p: Payload) -> WallOrder | None:
+        """The wall order in a payload for the pusher; None if it is none or malformed."""
+        sides, run = p.get("sides"), p.get("run")
+        if p.get("cmd") != "wall" or not isinstance(sides, int) \
+                or not isinstance(run, (int, float)):
+            return None
+        return WallOrder(p["n"], sides, float(run))
 
 
 def wall_order(n: int, sides: int, run: float) -> dict[str, Any]:
-    """A wall order for the pusher (hop 0): ``sides`` (flank bits) are walled
-    for the next ``run`` metres of its travel."""
-    return {"kind": "order", "to": PUSHER, "n": n, "cmd": "wall", "sides": int(sides),
-            "run": round(float(run), 4), "hop": 0}
+    """A wall order payload (hop 0): :meth:`WallOrder.encode`."""
+    return WallOrder(n, sides, run).encode()
 
 
 def relay_orders(

@@ -9,7 +9,14 @@ from dataclasses import replace
 from typing import Any
 
 from robot_agent.controllers import radio
+from robot_agent.controllers.formation import outside_lane
 from robot_agent.controllers.leader import MOVE, STOP_S, LeaderController, Traveller
+from robot_agent.controllers.leader.guards import sole_flank, walled_run
+from robot_agent.controllers.leader.lanes import gap_clear, lane_clear, robots_clear, route_lane
+from robot_agent.controllers.leader.radio_graph import RadioGraph, hanging
+from robot_agent.controllers.leader.tactics.alternating import pick_ahead, pick_creep, pick_gather
+from robot_agent.controllers.leader.tactics.rear import pick_rear
+from robot_agent.controllers.leader.tactics.shift import candidates, pick_slot
 from robot_agent.interfaces import (
     AgentConfig,
     Message,
@@ -325,13 +332,12 @@ def test_step_is_deterministic() -> None:
 
 
 def test_lane_of_own_row_runs_outside_it_and_ends_beside_the_slot() -> None:
-    from robot_agent.controllers.leader import LeaderController
     from robot_agent.params import gains as _gains
 
     g = _gains(_cfg_for_lane())
     rows = (("G1", "G2"), ("G3", "G4"))
     est = {"G1": (0.0, -0.25), "G2": (-0.25, -0.25), "G3": (0.0, 0.25), "G4": (-0.25, 0.25)}
-    lane = LeaderController()._lane(rows, est, "G2", +1, 1, 0.25, 0.0, 0.0, None, g)
+    lane = route_lane(rows, est, "G2", +1, 1, 0.25, 0.0, 0.0, None, g)
     pts = [(est["G2"][0] + a, est["G2"][1] + b) for a, b in lane]
     assert all(py < -0.25 - 0.2 for _, py in pts)  # outside row 1 (its right)
     assert math.isclose(pts[-1][0], 0.25) and pts[-1][0] > pts[0][0]
@@ -360,12 +366,11 @@ def test_a_tail_bound_for_its_own_slot_may_chase_a_front_crosser_in_its_lane() -
     rows = (("G1",), ("G3", "G4", "G5", "G6"))
     est = {"G1": (2.55, 0.75), "G3": (2.55, 1.25), "G4": (2.3, 1.25), "G5": (2.05, 1.25),
            "G6": (1.8, 1.25)}
-    c = LeaderController()
-    first = c._pick(rows, est, 1, 2.3, 1.0, 0.0, None, g, set())
+    first = pick_slot(rows, est, 1, 2.3, 1.0, 0.0, None, g, set())
     assert first is not None and first[0] == "G6" and first[1] == -1
     busy, lanes = {"G6"}, {-1, 0}
-    assert c._pick(rows, est, 2, 2.3, 1.0, 0.0, None, g, busy, lanes) is None
-    second = c._pick(rows, est, 2, 2.3, 1.0, 0.0, None, g, busy, lanes, None, {-1})
+    assert pick_slot(rows, est, 2, 2.3, 1.0, 0.0, None, g, busy, lanes) is None
+    second = pick_slot(rows, est, 2, 2.3, 1.0, 0.0, None, g, busy, lanes, None, {-1})
     assert second is not None and second[0] == "G5" and second[1] == -1
 
 
@@ -509,7 +514,6 @@ def test_stranded_guider_runs_up_the_corridor_behind_the_pusher_when_a_box_close
     # formation. Row 2's tail steps into the empty corridor behind the pusher,
     # runs up it and crosses behind the pusher and row 1's tail to row 1's
     # outside; every leg keeps clear of both boxes.
-    from robot_agent.controllers.leader import _lane_clear
     from robot_agent.params import gains as _gains
 
     back_box = ((2.6, 0.15), (3.4, 0.15), (3.4, 0.75), (2.6, 0.75))
@@ -521,21 +525,20 @@ def test_stranded_guider_runs_up_the_corridor_behind_the_pusher_when_a_box_close
     est = {"G1": (5.6, 0.75), "G2": (5.35, 0.75),
            "G4": (4.75, 1.25), "G5": (4.5, 1.25), "G6": (2.3, 1.25)}
     push = (5.1, 1.0)
-    c = LeaderController()
     # the way round the back (crossing behind G6, through the first box) is closed
-    back = c._lane(rows, est, "G6", +1, 1, 5.9, 1.0, 0.0, push, g)
+    back = route_lane(rows, est, "G6", +1, 1, 5.9, 1.0, 0.0, push, g)
     p0 = est["G6"]
-    assert not _lane_clear(smap, [p0, *((p0[0] + a, p0[1] + b) for a, b in back)], g.r, 0.05)
-    pick = c._pick(rows, est, 1, 5.9, 1.0, 0.0, smap, g, set(), None, push)
+    assert not lane_clear(smap, [p0, *((p0[0] + a, p0[1] + b) for a, b in back)], g.r, 0.05)
+    pick = pick_slot(rows, est, 1, 5.9, 1.0, 0.0, smap, g, set(), None, push)
     assert pick is not None and pick[0] == "G6" and pick[1] == +1
     pts = [(p0[0] + a, p0[1] + b) for a, b in pick[2]]
     entry, cross, out = pts[0], pts[1], pts[2]
     assert abs(entry[1] - 1.0) < 0.05 and abs(entry[0] - p0[0]) < 0.05  # into the corridor
     assert push[0] - cross[0] > 0.2 and est["G2"][0] - cross[0] > 0.2  # behind both
     assert abs(cross[1] - 1.0) < 0.05 and out[1] < 0.75 - 0.2  # then to row 1's outside
-    assert _lane_clear(smap, [p0, *pts], g.r + g.lane_clear, 0.05)
+    assert lane_clear(smap, [p0, *pts], g.r + g.lane_clear, 0.05)
     # without the pusher's position there is no corridor to run up
-    assert c._lane(rows, est, "G6", +1, 1, 5.9, 1.0, 0.0, None, g, True) == ()
+    assert route_lane(rows, est, "G6", +1, 1, 5.9, 1.0, 0.0, None, g, True) == ()
 
 
 def _close_boxes() -> StaticMap:
@@ -562,7 +565,6 @@ def test_a_row_s_rearmost_guider_falls_back_beside_the_pusher_when_no_way_reache
     # right row's rearmost guider ahead of the pusher (not its head) walks
     # back along the row to a map-clear point beside the pusher, coming in
     # from ahead.
-    from robot_agent.controllers.leader import _lane_clear
     from robot_agent.params import gains as _gains
 
     smap = _close_boxes()
@@ -571,8 +573,7 @@ def test_a_row_s_rearmost_guider_falls_back_beside_the_pusher_when_no_way_reache
     est = {"G11": (4.45, 0.8), "G12": (4.2, 0.75), "G7": (2.56, 0.69), "G1": (2.3, 0.75),
            **LEFT_STANDS}
     push = (3.43, 0.95)
-    c = LeaderController()
-    pick = c._pick_rear(rows, est, 0, push, 4.4, 1.08, 0.0, smap, g)
+    pick = pick_rear(rows, est, 0, push, 4.4, 1.08, 0.0, smap, g)
     assert pick is not None
     gid, style, lane, tgt = pick
     assert gid == "G12" and style == -1  # comes in from ahead
@@ -581,30 +582,28 @@ def test_a_row_s_rearmost_guider_falls_back_beside_the_pusher_when_no_way_reache
     p0 = est["G12"]
     pts = [p0, *((p0[0] + a, p0[1] + b) for a, b in lane), tgt]
     assert all(pts[i + 1][0] <= pts[i][0] + 1e-9 for i in range(len(pts) - 1))  # straight back
-    assert _lane_clear(smap, pts, g.r + g.lane_clear, 0.05)
+    assert lane_clear(smap, pts, g.r + g.lane_clear, 0.05)
 
 
 def test_a_lane_keeps_clear_of_guiders_the_model_has_standing() -> None:
-    from robot_agent.controllers.leader import _robots_clear
 
     est = {"G1": (1.0, 0.0), "G2": (2.0, 0.5)}
-    assert not _robots_clear(est, "G9", [(0.0, 0.05), (2.0, 0.05)], 0.2)
-    assert _robots_clear(est, "G1", [(0.0, 0.05), (2.0, 0.05)], 0.2)  # itself
-    assert _robots_clear(est, "G9", [(0.0, -0.25), (2.0, -0.25)], 0.2)
+    assert not robots_clear(est, "G9", [(0.0, 0.05), (2.0, 0.05)], 0.2)
+    assert robots_clear(est, "G1", [(0.0, 0.05), (2.0, 0.05)], 0.2)  # itself
+    assert robots_clear(est, "G9", [(0.0, -0.25), (2.0, -0.25)], 0.2)
 
 
 def test_outside_lane_runs_rear_to_front_by_where_guiders_stand() -> None:
     # A rear fill joins its row as the list's tail but stands ahead of two
     # guiders stranded behind a box: its lane along the row's outside starts
     # at it and goes forward only, never back to them.
-    from robot_agent.controllers.leader import _outside_lane
 
     rows = (("G11", "G7", "G1", "G12"), ())
     est = {"G11": (4.45, 0.8), "G7": (2.56, 0.69), "G1": (2.3, 0.75), "G12": (3.65, 0.72)}
-    pts = _outside_lane(rows, est, 1, 0.27, "G12", 0.0)
+    pts = outside_lane(rows, est, 1, 0.27, "G12", 0.0)
     assert len(pts) == 2 and abs(pts[0][0] - 3.65) < 0.05 and abs(pts[1][0] - 4.45) < 0.05
     assert pts[0][1] < 0.72 - 0.2 and pts[1][1] < 0.8 - 0.2  # outside (right of) row 1
-    whole = _outside_lane(rows, est, 1, 0.27, None, 0.0)
+    whole = outside_lane(rows, est, 1, 0.27, None, 0.0)
     assert [round(p[0], 1) for p in whole] == [2.2, 2.6, 3.7, 4.5]
 
 
@@ -613,16 +612,15 @@ def test_a_guider_that_alone_relays_for_others_is_a_radio_bridge() -> None:
     # pusher and the front, and G4 alone links G5. Ordering either away would
     # leave those behind it unheard; the row's tail (G5), and G2, whose
     # neighbours hear each other without it, may go.
-    from robot_agent.controllers.leader import _Radio
 
     rows = (("G1",), ("G2", "G3", "G4", "G5"))
     est = {"G1": (4.7, 0.75), "G2": (4.45, 1.25), "G3": (4.2, 1.25), "G4": (3.75, 1.25),
            "G5": (3.5, 1.25)}
-    radio = _Radio.build(rows, est, (4.75, 1.0), (4.3, 1.0), 0.51)
+    radio = RadioGraph.build(rows, est, (4.75, 1.0), (4.3, 1.0), 0.51)
     assert radio.bridges() == frozenset({"G3", "G4"})
     # G4 close enough to the pusher to be heard without G3: only G4 relays
     est["G4"] = (3.95, 1.25)
-    assert _Radio.build(rows, est, (4.75, 1.0), (4.3, 1.0), 0.51).bridges() == frozenset({"G4"})
+    assert RadioGraph.build(rows, est, (4.75, 1.0), (4.3, 1.0), 0.51).bridges() == frozenset({"G4"})
 
 
 def test_a_rear_fill_never_takes_the_guider_that_relays_for_the_row_behind_it() -> None:
@@ -630,7 +628,6 @@ def test_a_rear_fill_never_takes_the_guider_that_relays_for_the_row_behind_it() 
     # pusher's right side is free and the nearest left-row guider behind the
     # pusher (G4) would cross to it, but G4 alone links the guiders behind it
     # to the rest. Another guider goes, one that is not a bridge.
-    from robot_agent.controllers.leader import _Radio
     from robot_agent.params import gains as _gains
 
     smap = _close_boxes()
@@ -639,12 +636,11 @@ def test_a_rear_fill_never_takes_the_guider_that_relays_for_the_row_behind_it() 
     est = {"G12": (4.72, 0.85), "G7": (2.57, 0.71), "G1": (2.3, 0.75), "G11": (4.47, 0.8),
            **LEFT_STANDS}
     push, lx, ly = (4.23, 1.08), 4.99, 1.1
-    keep = _Radio.build(rows, est, (lx, ly), push, PARAMS.comm_range).bridges()
+    keep = RadioGraph.build(rows, est, (lx, ly), push, PARAMS.comm_range).bridges()
     assert "G4" in keep and "G10" not in keep and "G2" not in keep
-    c = LeaderController()
-    free = c._pick_rear(rows, est, 0, push, lx, ly, 0.0, smap, g)
+    free = pick_rear(rows, est, 0, push, lx, ly, 0.0, smap, g)
     assert free is not None and free[0] == "G4"
-    kept = c._pick_rear(rows, est, 0, push, lx, ly, 0.0, smap, g, keep)
+    kept = pick_rear(rows, est, 0, push, lx, ly, 0.0, smap, g, keep)
     assert kept is not None and kept[0] not in keep
 
 
@@ -656,7 +652,6 @@ def test_a_guider_stranded_behind_the_first_box_runs_up_the_corridor_to_its_own_
     # the pusher and behind the part of row 1 that stands by it (G11, G12),
     # not behind G7, then runs along that part's outside to the slot: only
     # forward after the corridor's entry.
-    from robot_agent.controllers.leader import _lane_clear
     from robot_agent.params import gains as _gains
 
     smap = _close_boxes()
@@ -665,8 +660,7 @@ def test_a_guider_stranded_behind_the_first_box_runs_up_the_corridor_to_its_own_
     est = {"G12": (4.72, 0.85), "G11": (3.92, 0.78), "G7": (2.57, 0.71), "G1": (2.3, 0.75),
            "G2": (4.35, 1.32), "G3": (4.09, 1.27), "G4": (3.8, 1.22)}
     push = (4.08, 1.06)
-    c = LeaderController()
-    pick = c._pick(rows, est, 1, 4.99, 1.1, 0.0, smap, g, set(), None, push)
+    pick = pick_slot(rows, est, 1, 4.99, 1.1, 0.0, smap, g, set(), None, push)
     assert pick is not None and pick[0] == "G1" and pick[1] == +1
     p0 = est["G1"]
     pts = [p0, *((p0[0] + a, p0[1] + b) for a, b in pick[2])]
@@ -676,11 +670,11 @@ def test_a_guider_stranded_behind_the_first_box_runs_up_the_corridor_to_its_own_
     assert cross[0] > 3.45 + g.r  # past the first box
     assert out[1] < est["G11"][1] - 0.2  # to row 1's outside
     assert all(pts[i + 1][0] >= pts[i][0] - 1e-9 for i in range(1, len(pts) - 1))
-    assert _lane_clear(smap, pts, g.r + g.lane_clear, 0.05)
+    assert lane_clear(smap, pts, g.r + g.lane_clear, 0.05)
     # its usual lane, along its own row's outside, runs into the first box
-    lane_back = c._lane(rows, est, "G1", +1, 1, 4.99, 1.1, 0.0, push, g)
+    lane_back = route_lane(rows, est, "G1", +1, 1, 4.99, 1.1, 0.0, push, g)
     back = [p0, *((p0[0] + a, p0[1] + b) for a, b in lane_back)]
-    assert not _lane_clear(smap, back, g.r + g.lane_clear, 0.05)
+    assert not lane_clear(smap, back, g.r + g.lane_clear, 0.05)
 
 
 def test_no_E1L_once_the_pusher_s_gossip_no_longer_reaches_the_leader() -> None:
@@ -726,16 +720,14 @@ def test_the_leader_fills_ahead_before_the_second_box_closes_the_way_round_its_f
     # left row's tail goes now, round the front and along the right side's
     # outside, to the next right slot on the path (nearest first), and lines
     # up there by itself.
-    from robot_agent.controllers.leader import _lane_clear
     from robot_agent.params import gains as _gains
 
     smap = _alternating()
     g = _gains(config(smap))
-    c = LeaderController()
     path = ((2.3, 1.0), (6.3, 1.0), (6.7, 1.0))
     push = (2.9, 1.0)
     est = dict(AHEAD_STANDS)
-    pick = c._pick_ahead(AHEAD_ROWS, est, path, 0, 3.62, 1.0, 0.0, push, smap, g, frozenset)
+    pick = pick_ahead(AHEAD_ROWS, est, path, 0, 3.62, 1.0, 0.0, push, smap, g, frozenset)
     assert pick is not None
     gid, k, style, lane, tgt, phi = pick
     assert (gid, k, style) == ("G13", 0, -1)  # the left tail, to row 1, along row 2's outside
@@ -744,16 +736,16 @@ def test_the_leader_fills_ahead_before_the_second_box_closes_the_way_round_its_f
     p0 = est[gid]
     pts = [p0, *((p0[0] + a, p0[1] + b) for a, b in lane)]
     assert max(p[1] for p in pts) > 1.45 and pts[-1][1] < 0.55  # left outside, then right
-    assert _lane_clear(smap, [*pts, tgt], g.r + g.lane_clear, 0.05)
+    assert lane_clear(smap, [*pts, tgt], g.r + g.lane_clear, 0.05)
     # once it stands there, the next slot is filled, by the next tail
     rows = (("G13", *AHEAD_ROWS[0]), AHEAD_ROWS[1][:-1])
     est["G13"] = tgt
-    nxt = c._pick_ahead(rows, est, path, 0, 3.62, 1.0, 0.0, push, smap, g, frozenset)
+    nxt = pick_ahead(rows, est, path, 0, 3.62, 1.0, 0.0, push, smap, g, frozenset)
     assert nxt is not None and nxt[0] == "G12"
     assert math.hypot(nxt[4][0] - (3.62 + 2 * g.advance), nxt[4][1] - 0.75) < 1e-9
     # without the second box the way round the front stays open: no fill ahead
     first_only = replace(smap, obstacles=smap.obstacles[:1])
-    assert c._pick_ahead(AHEAD_ROWS, dict(AHEAD_STANDS), path, 0, 3.62, 1.0, 0.0, push,
+    assert pick_ahead(AHEAD_ROWS, dict(AHEAD_STANDS), path, 0, 3.62, 1.0, 0.0, push,
                          first_only, g, frozenset) is None
 
 
@@ -769,12 +761,12 @@ def test_a_corridor_lane_needs_room_for_a_follower_between_a_box_corner_and_a_gu
     g = _gains(config(smap))
     rows = (("G11", "G12"), ("G2",))
     est = {"G11": (4.7, 0.75), "G12": (3.81, 0.72), "G2": (3.92, 1.25)}
-    assert not LeaderController._gap_clear(smap, est, rows, +1, (3.54, 0.98), (3.54, 0.47), g)
+    assert not gap_clear(smap, est, rows, +1, (3.54, 0.98), (3.54, 0.47), g)
     # (the follower's own place in the model is no guider in its way)
-    assert LeaderController._gap_clear(smap, est, rows, +1, (3.54, 0.98), (3.54, 0.47), g,
+    assert gap_clear(smap, est, rows, +1, (3.54, 0.98), (3.54, 0.47), g,
                                        "G12")
     est["G12"] = (4.01, 0.72)
-    assert LeaderController._gap_clear(smap, est, rows, +1, (3.74, 0.98), (3.74, 0.47), g)
+    assert gap_clear(smap, est, rows, +1, (3.74, 0.98), (3.74, 0.47), g)
 
 
 def test_a_wall_order_tells_the_pusher_of_a_box_just_beyond_its_rays() -> None:
@@ -821,13 +813,13 @@ def test_a_slope_whose_apex_comes_just_ahead_walls_the_pusher_too() -> None:
 
     g = _gains(cfg)
     gamma = 0.119
-    run = LeaderController._walled_run(tri, (3.249, 0.955), gamma, 0, cfg, g)
+    run = walled_run(tri, (3.249, 0.955), gamma, 0, cfg, g)
     assert 0.3 < run < 0.5
     # a pusher that stands further back, the apex more than a slot ahead:
     # not walled yet (a rear fill has room there)
-    assert LeaderController._walled_run(tri, (2.9, 0.955), gamma, 0, cfg, g) == 0.0
+    assert walled_run(tri, (2.9, 0.955), gamma, 0, cfg, g) == 0.0
     # the left side has nothing near
-    assert LeaderController._walled_run(tri, (3.249, 0.955), gamma, 1, cfg, g) == 0.0
+    assert walled_run(tri, (3.249, 0.955), gamma, 1, cfg, g) == 0.0
 
 
 def test_a_box_where_no_guider_fits_beside_the_pusher_walls_it() -> None:
@@ -841,12 +833,12 @@ def test_a_box_where_no_guider_fits_beside_the_pusher_walls_it() -> None:
     smap = StaticMap(size=(7.0, 2.0), obstacles=boxes, goal=(6.3, 1.0), goal_radius=0.4)
     cfg = config(smap)
     g = _gains(cfg)
-    run = LeaderController._walled_run(smap, (4.9, 1.04), 0.0, 1, cfg, g)
+    run = walled_run(smap, (4.9, 1.04), 0.0, 1, cfg, g)
     assert 0.55 < run < 0.75  # to the box's end (x 5.45) and a little beyond
     # the same box 0.15 m further out leaves a slot with room: not walled
     far = StaticMap(size=(7.0, 2.0), obstacles=(boxes[0], _centred_box(5.2, 1.75, 0.5, 0.5)),
                     goal=(6.3, 1.0), goal_radius=0.4)
-    assert LeaderController._walled_run(far, (4.9, 1.04), 0.0, 1, config(far), g) == 0.0
+    assert walled_run(far, (4.9, 1.04), 0.0, 1, config(far), g) == 0.0
 
 
 #: ``alternating`` at 222 s: the pusher beside the second box's start, the left
@@ -865,7 +857,6 @@ def test_guiders_that_hang_on_the_pusher_alone_are_gathered_before_it_moves_on()
     # furthest guider (G10) runs up the corridor and stands across from G2, in
     # the right row's line, 0.5 m from G2 and 0.26 m from G14: once it stands
     # there, the row hangs on it, and it is kept.
-    from robot_agent.controllers.leader import _hanging, _lane_clear
     from robot_agent.params import gains as _gains
 
     smap = _alternating()
@@ -873,10 +864,9 @@ def test_guiders_that_hang_on_the_pusher_alone_are_gathered_before_it_moves_on()
     g = _gains(cfg)
     est = dict(GATHER_STANDS)
     leader, push = (5.18, 1.0), (4.29, 0.99)
-    hang = _hanging(GATHER_ROWS, est, leader, push, cfg)
+    hang = hanging(GATHER_ROWS, est, leader, push, cfg)
     assert hang == frozenset(GATHER_ROWS[1]) | {"G1"}
-    c = LeaderController()
-    pick = c._pick_gather(GATHER_ROWS, est, hang, push, *leader, 0.0, smap, g,
+    pick = pick_gather(GATHER_ROWS, est, hang, push, *leader, 0.0, smap, g,
                           PARAMS.comm_range)
     assert pick is not None
     gid, k, style, lane, tgt = pick
@@ -885,11 +875,11 @@ def test_guiders_that_hang_on_the_pusher_alone_are_gathered_before_it_moves_on()
     p0 = est[gid]
     pts = [p0, *((p0[0] + a, p0[1] + b) for a, b in lane)]
     assert abs(pts[1][1] - 1.0) < 0.05 and pts[2][0] < push[0] - 0.5  # up the corridor
-    assert _lane_clear(smap, [*pts, tgt], g.r + g.lane_clear, 0.05)
+    assert lane_clear(smap, [*pts, tgt], g.r + g.lane_clear, 0.05)
     rows = ((*GATHER_ROWS[0], "G10"), GATHER_ROWS[1][:-1])
     est["G10"] = tgt
-    assert not _hanging(rows, est, leader, push, cfg)
-    assert {"G2", "G3"} <= _hanging(rows, est, leader, push, cfg, without="G10")
+    assert not hanging(rows, est, leader, push, cfg)
+    assert {"G2", "G3"} <= hanging(rows, est, leader, push, cfg, without="G10")
 
 
 def test_the_leader_s_own_links_count_at_the_radio_s_full_reach() -> None:
@@ -897,16 +887,15 @@ def test_the_leader_s_own_links_count_at_the_radio_s_full_reach() -> None:
     # head stands 0.57 m from the leader: within the radio's 0.6 m, beyond
     # the 0.54 m the model counts on between two guiders it only estimates.
     # The leader knows where it stands; nobody hangs for that link.
-    from robot_agent.controllers.leader import _hanging
 
     cfg = config(_alternating())
     rows = (("G11", "G12"), ("G2", "G3"))
     est = {"G11": (5.0, 0.8), "G12": (4.75, 0.8), "G2": (4.75, 1.25), "G3": (4.5, 1.25)}
     assert math.hypot(5.55 - 5.0, 0.95 - 0.8) > 0.54
-    assert not _hanging(rows, est, (5.55, 0.95), None, cfg)
+    assert not hanging(rows, est, (5.55, 0.95), None, cfg)
     # a row joined by one 0.57 m link between two guiders does hang
     est["G2"], est["G3"] = (4.75, 1.37), (4.5, 1.37)
-    assert _hanging(rows, est, (5.55, 0.95), None, cfg) == frozenset({"G2", "G3"})
+    assert hanging(rows, est, (5.55, 0.95), None, cfg) == frozenset({"G2", "G3"})
 
 
 def test_a_lane_is_routed_round_the_guiders_when_no_fixed_route_reaches_the_slot() -> None:
@@ -931,9 +920,8 @@ def test_a_lane_is_routed_round_the_guiders_when_no_fixed_route_reaches_the_slot
            "G8": (2.3, 1.25), "G9": (2.05, 1.25)}
     push, x, y, gamma = (4.77, 1.16), 5.51, 1.02, -0.217
     keep = frozenset({"G3", "G4", "G5", "G6", "G8", "G11", "G12", "G13", "G14"})  # its links
-    c = LeaderController()
-    assert c._pick(rows, est, 1, x, y, gamma, smap, g, set(), None, push, None, keep) is None
-    pick = c._pick(rows, est, 1, x, y, gamma, smap, g, set(), None, push, None, keep, True)
+    assert pick_slot(rows, est, 1, x, y, gamma, smap, g, set(), None, push, None, keep) is None
+    pick = pick_slot(rows, est, 1, x, y, gamma, smap, g, set(), None, push, None, keep, True)
     assert pick is not None
     gid, style, lane = pick
     assert gid not in keep and style == +1
@@ -984,20 +972,19 @@ def test_the_pusher_s_only_flank_is_no_stand_in_for_a_stranded_tail() -> None:
            "G4": (3.36, 1.25), "G5": (3.1, 1.25), "G6": (5.8, 1.25), "G7": (5.8, 0.75),
            "G8": (5.53, 0.75), "G9": (5.39, 1.25)}
     push, x, y = (5.2, 1.0), 6.09, 1.0
-    c = LeaderController()
     assert math.isclose(g.chain, 2 * g.r + 2 * (0.14 + 0.12))
-    assert c._sole_flank(rows[1], est, push, x, y, 0.0, 2, smap, g) == "G9"
-    cands = [i for i, _ in c._candidates(rows, est, 2, x, y, 0.0, smap, g, set(), push)]
+    assert sole_flank(rows[1], est, push, x, y, 0.0, 2, smap, g) == "G9"
+    cands = [i for i, _ in candidates(rows, est, 2, x, y, 0.0, smap, g, set(), push)]
     assert "G9" not in cands
-    assert "G9" in [i for i, _ in c._candidates(rows, est, 2, x, y, 0.0, smap, g, set())]
+    assert "G9" in [i for i, _ in candidates(rows, est, 2, x, y, 0.0, smap, g, set())]
     # the stranded guiders have no lane: nobody is sent
-    assert c._pick(rows, est, 2, x, y, 0.0, smap, g, set(), None, push, None,
+    assert pick_slot(rows, est, 2, x, y, 0.0, smap, g, set(), None, push, None,
                    frozenset({"G6"}), True) is None
     # with another guider of the row by the pusher, G9 is not alone there
     est2 = {**est, "G6": (5.62, 1.25)}
-    assert c._sole_flank(rows[1], est2, push, x, y, 0.0, 2, smap, g) is None
+    assert sole_flank(rows[1], est2, push, x, y, 0.0, 2, smap, g) is None
     # nor before the second box, which walls the pusher's left all the way
-    assert c._sole_flank(rows[1], est, (4.6, 1.0), 5.3, 1.0, 0.0, 2, smap, g) is None
+    assert sole_flank(rows[1], est, (4.6, 1.0), 5.3, 1.0, 0.0, 2, smap, g) is None
 
 
 def test_a_stranded_row_s_guider_beside_the_objects_is_not_sent_to_the_head() -> None:
@@ -1022,14 +1009,13 @@ def test_a_stranded_row_s_guider_beside_the_objects_is_not_sent_to_the_head() ->
            "G4": (3.92, 1.24), "G5": (3.36, 1.17), "G6": (3.09, 1.16), "G7": (2.83, 1.17),
            "G8": (5.53, 0.81), "G9": (4.74, 0.83)}
     push, x, y = (4.92, 1.04), 6.21, 1.0
-    c = LeaderController()
-    cands = [i for i, _ in c._candidates(rows, est, 2, x, y, 0.0, smap, g, set(), push)]
+    cands = [i for i, _ in candidates(rows, est, 2, x, y, 0.0, smap, g, set(), push)]
     assert "G3" not in cands
-    pick = c._pick(rows, est, 2, x, y, 0.0, smap, g, set(), None, push, None, frozenset(),
+    pick = pick_slot(rows, est, 2, x, y, 0.0, smap, g, set(), None, push, None, frozenset(),
                    False)
     assert pick is None or pick[0] != "G3"
     # with the pusher beside it (past the box), G3 is the row's tail as in the paper
-    cands = [i for i, _ in c._candidates(rows, est, 2, x, y, 0.0, smap, g, set(), (5.5, 1.04))]
+    cands = [i for i, _ in candidates(rows, est, 2, x, y, 0.0, smap, g, set(), (5.5, 1.04))]
     assert "G3" in cands
 
 
@@ -1043,7 +1029,6 @@ def test_a_crossing_round_the_back_keeps_clear_of_the_other_row_s_tail_where_the
     # tail G10 (sent on to the right slot in the same cycle). It strayed into
     # the corridor and the team stood for good. The left row's next tail, G9,
     # follows G10 along its own row's outside instead.
-    from robot_agent.controllers.leader import _robots_clear
     from robot_agent.params import gains as _gains
 
     smap = StaticMap(size=(7.0, 2.0), obstacles=(_centred_box(3.4, 0.45, 0.6, 0.45),
@@ -1058,14 +1043,13 @@ def test_a_crossing_round_the_back_keeps_clear_of_the_other_row_s_tail_where_the
            "G8": (2.3, 1.25), "G9": (2.05, 1.25)}
     x, y, gamma, push = 4.2, 0.99, 0.264, (3.33, 0.88)
     body = 2 * g.r + 0.25 * g.eps
-    c = LeaderController()
-    lane = c._lane(rows, est, "G3", -1, 2, x, y, gamma, push, g)
+    lane = route_lane(rows, est, "G3", -1, 2, x, y, gamma, push, g)
     p0 = est["G3"]
     back = [p0, *((p0[0] + a, p0[1] + b) for a, b in lane)]
-    assert not _robots_clear(est, "G3", back[:4], body)  # through G10's spot
+    assert not robots_clear(est, "G3", back[:4], body)  # through G10's spot
     # G10 already bound round the front for the right slot (the chase rule
     # lets a second guider follow it in that lane)
-    pick = c._pick(rows, est, 2, x, y, gamma, smap, g, {"G10"}, {-1, 0}, push, {-1})
+    pick = pick_slot(rows, est, 2, x, y, gamma, smap, g, {"G10"}, {-1, 0}, push, {-1})
     assert pick is not None and pick[0] == "G9" and pick[1] == -1
 
 
@@ -1091,10 +1075,9 @@ def test_a_row_no_lane_reaches_creeps_up_a_step_at_a_time_within_radio_reach() -
     off = 2 * g.r + g.eps
     x, y, push = 4.3, 0.86, (3.57, 0.98)
     est = dict(CREEP_STANDS)
-    c = LeaderController()
 
     def pick() -> Any:
-        return c._pick_creep(CREEP_ROWS, est, 1, x, y, 0.0, push, smap, g, set(), reach)
+        return pick_creep(CREEP_ROWS, est, 1, x, y, 0.0, push, smap, g, set(), reach)
 
     # the head first, but no further than the radio keep from the one behind
     gid, k, style, lane, tgt, phi = pick()
@@ -1128,8 +1111,8 @@ def test_a_row_no_lane_reaches_creeps_up_a_step_at_a_time_within_radio_reach() -
     # no creep through an obstacle, nor for a guider the leader does not hear
     est = dict(CREEP_STANDS)
     wall = replace(smap, obstacles=(*boxes, _centred_box(3.9, 1.2, 0.06, 0.2)))
-    assert c._pick_creep(CREEP_ROWS, est, 1, x, y, 0.0, push, wall, g, set(), reach) is None
-    assert c._pick_creep(CREEP_ROWS, est, 1, x, y, 0.0, push, smap, g, {"G10"}, reach) is None
+    assert pick_creep(CREEP_ROWS, est, 1, x, y, 0.0, push, wall, g, set(), reach) is None
+    assert pick_creep(CREEP_ROWS, est, 1, x, y, 0.0, push, smap, g, {"G10"}, reach) is None
 
 
 def test_a_leader_held_with_no_lane_to_a_side_orders_that_row_to_creep_up() -> None:

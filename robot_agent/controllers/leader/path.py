@@ -1,0 +1,112 @@
+"""The global path (planned on the first tick) and driving along it."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import replace
+
+from robot_agent.controllers import planner
+from robot_agent.controllers._common import clamp, wrap
+from robot_agent.controllers.formation import (
+    Point,
+    slot_map,
+)
+from robot_agent.controllers.leader.state import LeaderState
+from robot_agent.interfaces import AgentConfig, Command
+from robot_agent.params import Gains
+
+#: The path's sharpest turn at its start and between its lead-in legs (see
+#: :func:`plan`), and the most lead-in legs.
+TURN_MAX = math.radians(25.0)
+LEAD_MAX = 6
+
+
+def plan(s: LeaderState, x: float, y: float, th: float, config: AgentConfig,
+         g: Gains) -> LeaderState:
+    smap = config.static_map
+    off = 2 * g.r + g.eps
+    est: list[tuple[str, float, float]] = []
+    spacing = off
+    for m in config.team:
+        if m.role != "guider":
+            continue
+        hx, hy = slot_map(x, y, th, m.row, off)
+        est.append((m.id, hx - m.rank * spacing * math.cos(th),
+                    hy - m.rank * spacing * math.sin(th)))
+    if smap is None:
+        return replace(s, path=((x, y), (x + math.cos(th), y + math.sin(th))), gamma=th,
+                       est=tuple(sorted(est)))
+    big = max(g.r, g.object_max)
+    # the leader stops where the chain of objects behind it is centred on the goal
+    offs = []
+    acc = g.r
+    for i, ro in enumerate(config.object_radii):
+        acc += (g.eps / 2 if i == 0 else g.eps / 2) + ro
+        offs.append(acc)
+        acc += ro
+    final_offset = sum(offs) / len(offs) if offs else 0.0
+    # an obstacle in a row's lane but beyond the pusher's side rays from the
+    # path: run next to it, so that it walls the corridor where it is sensed.
+    # A chain of three objects only bends towards one that takes half a
+    # guider or more of the slot (its face within 2r + eps + r/2 of the
+    # path): bent 0.15 m or more towards a face farther out (0.31-0.35 m
+    # off the axis), its rear object was left behind past the obstacle's
+    # end; not bent, those layouts went through (README, "Random layouts").
+    three = len(config.object_radii) >= 3
+    band = (g.r + 0.9 * g.s_max, (2.5 if three else 3.0) * g.r + g.eps)
+    clear = big + g.plan_clear
+    # Beside it, the corridor as wide as between the rows (a guider's
+    # inner edge is r + eps from the path), give or take plan_hug: at
+    # plan_clear, 4 cm further out, an object riding the obstacle's face
+    # jammed on the first guider past it.
+    near = max(g.r + g.eps, big + g.plan_hug)
+    # A goal that needs a sharp turn from the formation's heading: the
+    # object chain, pushed straight on, jams against the row on the
+    # outside of a bend of 50 deg (34 deg went through). The path first
+    # turns by at most TURN_MAX a chain's length at a time.
+    chain = 2 * g.r + g.eps + sum(2 * o for o in config.object_radii)
+    # Past an obstacle the path ran next to, a chain of three objects
+    # (0.92 m from the leader to the pusher) ramps back over its own
+    # length, not the 0.5 m lead-in: bent across the obstacle's end by a
+    # short ramp, its rear object rode out into the pocket beyond it.
+    # Two objects keep the short ramp (README, "Running next to obstacles").
+    ramp = 2 * (2 * g.r + g.eps)
+    tail = max(ramp, g.chain) if three else None
+    lead: list[Point] = []
+    at, h = (x, y), th
+    while True:
+        path = planner.plan(smap, at, clear, g.plan_wall, clear, final_offset, band,
+                            ramp, near, tail)
+        if len(path) < 2 or len(lead) == LEAD_MAX:
+            break
+        turn = wrap(math.atan2(path[1][1] - path[0][1], path[1][0] - path[0][0]) - h)
+        if abs(turn) <= TURN_MAX:
+            break
+        h = wrap(h + math.copysign(TURN_MAX, turn))
+        q = (at[0] + chain * math.cos(h), at[1] + chain * math.sin(h))
+        if planner.segment_clearance(smap, at, q, 0.5 * g.r) < clear:
+            break
+        lead.append(at)
+        at = q
+    path = (*lead, *path)
+    gamma = math.atan2(path[1][1] - path[0][1], path[1][0] - path[0][0]) \
+        if len(path) > 1 else th
+    return replace(s, path=path, seg=0, gamma=gamma, est=tuple(sorted(est)))
+
+
+def drive(path: Sequence[Point], seg: int, x: float, y: float, th: float, v: float,
+          remaining: float, rem: tuple[float, float], robot_in: tuple[bool, bool],
+          g: Gains) -> Command:
+    _, _, along, _ = planner.project(path, x, y, seg)
+    lx, ly, _ = planner.point_at(path, along + g.lead_lookahead)
+    want = math.atan2(ly - y, lx - x)
+    err = wrap(want - th)
+    w = clamp(g.lead_turn_gain * err, -g.w_max, g.w_max)
+    stop_in = remaining
+    for k in (0, 1):
+        if robot_in[k]:
+            stop_in = min(stop_in, rem[k])
+    vmax = math.sqrt(2 * g.lead_brake * max(0.0, stop_in)) + g.lead_min_speed
+    vv = min(g.lead_speed, vmax) * max(0.0, math.cos(err))
+    return Command(vv, w)

@@ -1,0 +1,114 @@
+"""Who can hear whom along the rows, by the model: bridges and hanging guiders."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from robot_agent.controllers.formation import (
+    Point,
+    Rows,
+)
+from robot_agent.interfaces import AgentConfig
+
+#: A radio link the model counts on, as a fraction of the reach: its guider
+#: positions are a few cm off (rows 2r + eps = 0.25 m apart across the corridor
+#: stand 0.5 m apart, within 0.54 m of 0.6).
+LINK = 0.9
+
+
+@dataclass(frozen=True, slots=True)
+class RadioGraph:
+    """The model's radio graph: the leader (node 0), the pusher (node 1, when
+    seen) and where the model has each guider standing, linked when closer
+    than the reach."""
+
+    ids: tuple[str, ...]
+    adj: tuple[tuple[int, ...], ...]
+
+    @staticmethod
+    def build(rows: Rows, est: dict[str, Point],
+              leader: Point, push: Point | None, reach: float,
+              lead_reach: float | None = None) -> RadioGraph:
+        """``lead_reach``: the leader's own links' reach, if not ``reach``."""
+        ids, pos = ["L"], [leader]
+        if push is not None:
+            ids.append("P")
+            pos.append(push)
+        for i in (i for r in rows for i in r if i in est):
+            ids.append(i)
+            pos.append(est[i])
+        n = len(ids)
+        lr = reach if lead_reach is None else lead_reach
+        adj = tuple(tuple(b for b in range(n) if b != a and math.hypot(
+            pos[a][0] - pos[b][0], pos[a][1] - pos[b][1]) < (lr if 0 in (a, b) else reach))
+            for a in range(n))
+        return RadioGraph(tuple(ids), adj)
+
+    def _spread(self, a: int, seen: set[int]) -> None:
+        seen.add(a)
+        todo = [a]
+        while todo:
+            for b in self.adj[todo.pop()]:
+                if b not in seen:
+                    seen.add(b)
+                    todo.append(b)
+
+    def reach(self, skip: str | None = None) -> frozenset[str]:
+        """The ids the leader's node is joined to (without ``skip``'s node)."""
+        seen: set[int] = set()
+        if skip is not None and skip in self.ids:
+            seen.add(self.ids.index(skip))
+        self._spread(0, seen)
+        return frozenset(self.ids[a] for a in seen) - {skip}
+
+    def pieces(self, skip: int = -1) -> int:
+        seen = {skip}
+        count = 0
+        for a in range(len(self.ids)):
+            if a not in seen:
+                count += 1
+                self._spread(a, seen)
+        return count
+
+    def bridges(self) -> frozenset[str]:
+        """The standing guiders whose leaving would split the graph into more
+        pieces: ordering one away would leave the guiders it alone relays for
+        unheard, taken for dead. Pieces, not the leader's own: the model is a
+        few cm off, and a group it puts just out of the leader's reach may
+        still be heard."""
+        whole = self.pieces()
+        return frozenset(self.ids[a] for a in range(len(self.ids))
+                         if self.ids[a] not in ("L", "P") and self.adj[a]
+                         and self.pieces(a) > whole)
+
+
+def hanging(rows: Rows, est: dict[str, Point],
+             leader: Point, push: Point | None, config: AgentConfig,
+             without: str | None = None) -> frozenset[str]:
+    """Standing guiders the model's radio joins to the leader only through
+    the pusher or links longer than :data:`LINK` of the reach: a row
+    stranded behind an obstacle the pusher is passing. When the pusher moves
+    on, or the model is a few cm off, they are unheard and taken for dead.
+    ``without``: as if that guider had left."""
+    full, strict = graphs(rows, est, leader, push, config)
+    return full.reach(without) - strict.reach(without) - {"L", "P"}
+
+
+def graphs(rows: Rows, est: dict[str, Point], leader: Point, push: Point | None,
+           config: AgentConfig) -> tuple[RadioGraph, RadioGraph]:
+    """The model's radio graph at the full reach, and the one of links it
+    counts on (:data:`LINK`, no pusher; the leader's own links at the full
+    reach: it knows where it stands)."""
+    reach = config.robot.comm_range
+    return (RadioGraph.build(rows, est, leader, push, reach),
+            RadioGraph.build(rows, est, leader, None, LINK * reach, reach))
+
+
+def hang_keep(full: RadioGraph, strict: RadioGraph,
+               rows: Rows) -> frozenset[str]:
+    """The standing guiders without which others would hang (:func:`_hanging`),
+    from the two graphs of :func:`_graphs`."""
+    now = full.reach() - strict.reach()
+    return frozenset(i for r in rows for i in r
+                     if full.reach(i) - strict.reach(i) - now - {"L", "P", i})

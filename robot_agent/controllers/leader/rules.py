@@ -1,0 +1,130 @@
+"""The leader's hold tactics in one priority order (``TACTICS``), each a rule
+``rule(tick) -> Pick | None``; ``docs/leader.md`` has one section per tactic.
+
+In ``stop`` the leader tries them in order; the first that picks a guider
+*holds* the leader (no E1L) and, once nobody travels and every guider stands,
+its pick is ordered. When none picks (or its pick may not be ordered yet),
+the cyclic shift of Alg. 4
+(:func:`~robot_agent.controllers.leader.orders.shift_orders`) fills the
+slots of the sides that are not guarded.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+from robot_agent.controllers._common import wrap
+from robot_agent.controllers.formation import Side
+from robot_agent.controllers.leader.guards import pusher_near
+from robot_agent.controllers.leader.state import STOP_S, Pick
+from robot_agent.controllers.leader.tactics.alternating import (
+    pick_ahead,
+    pick_creep,
+    pick_gather,
+)
+from robot_agent.controllers.leader.tactics.rear import pick_rear
+from robot_agent.controllers.leader.tick import Tick
+
+Tactic = Callable[[Tick], Pick | None]
+
+
+def _stopped_on_the_way(t: Tick) -> bool:
+    """In ``stop`` short of the path's end, both sides guarded, not alone,
+    no rear fill under way, the pusher seen and a map: where the alternating
+    boxes' tactics apply."""
+    return t.mode == STOP_S and not t.done and t.both_guarded and not t.alone \
+        and not t.rear_busy and t.push_last is not None and t.smap is not None
+
+
+def rear_fill(t: Tick) -> Pick | None:
+    """The pusher stands with a side free and that side's row ends ahead of
+    it: the other row's tail goes to a point beside the pusher (or the row's
+    own rearmost guider falls back). Ordered once both sides are guarded, or
+    at the path's end."""
+    if t.mode != STOP_S or t.want_rear is None or t.push_last is None or t.rear_busy:
+        return None
+    k = t.want_rear
+    p = pick_rear(t.rows, t.est, k, t.push_last, t.x, t.y, t.gamma, t.smap, t.g, t.keep())
+    if p is None or p.guider in t.unheard:
+        return None
+    side = Side.of_index(k)
+    from_behind = p.style == side.style
+    fall = p.guider in t.rows[k]
+    return Pick("fall-back" if fall else "rear-fill", p.guider, side, p.style, p.lane,
+                p.target, wrap(t.gamma if from_behind else t.gamma + math.pi),
+                ready=t.done or t.both_guarded,
+                why=f"pusher unflanked on side {int(side)}, its row ends ahead of it")
+
+
+def fill_ahead(t: Tick) -> Pick | None:
+    """Past the first of two alternating boxes, at the last stop before the
+    second closes the way round the front: fill side k's slots ahead."""
+    push, smap = t.push_last, t.smap
+    if not _stopped_on_the_way(t) or push is None or smap is None:
+        return None
+    p = pick_ahead(t.rows, t.est, t.s.path, t.seg, t.x, t.y, t.gamma, push, smap, t.g, t.keep)
+    if p is None or p.guider in t.unheard:
+        return None
+    return Pick("fill-ahead", p.guider, Side.of_index(p.k), p.style, p.lane, p.target, p.phi,
+                ahead=True, why="the way round the front closes at the next stop")
+
+
+def gather(t: Tick) -> Pick | None:
+    """Guiders hang on the pusher alone: the furthest runs up the corridor
+    and stands across from the nearest, a link that holds."""
+    push, smap = t.push_last, t.smap
+    if not _stopped_on_the_way(t) or push is None or smap is None:
+        return None
+    full, strict = t.model_radio()
+    hang = full.reach() - strict.reach() - {"L", "P"}
+    if not hang:
+        return None
+    p = pick_gather(t.rows, t.est, hang, push, t.x, t.y, t.gamma, smap, t.g,
+                    t.config.robot.comm_range)
+    if p is None or p.guider in t.unheard:
+        return None
+    return Pick("gather", p.guider, Side.of_index(p.k), p.style, p.lane, p.target, t.gamma,
+                why=f"{len(hang)} guider(s) joined to the leader only through the pusher")
+
+
+def creep_applies(t: Tick) -> bool:
+    """A row creep may be tried (and an ended one is cleared) this tick."""
+    return t.mode == STOP_S and not t.done and t.push_last is not None \
+        and t.smap is not None
+
+
+def row_creep(t: Tick) -> Pick | None:
+    """Held for good by ``alone`` with a side no lane reaches (nobody under
+    way, the pusher standing packed): that side's row steps up a slot at a
+    time; a creep under way goes on until the row stands closed up."""
+    push, smap = t.push_last, t.smap
+    if not creep_applies(t) or push is None or smap is None:
+        return None
+    g, rep = t.g, t.report
+    held = t.alone and not t.travellers and t.all_stop \
+        and rep is not None and rep.age <= g.dead_ticks \
+        and rep.stopped and pusher_near(t.percept, g)
+    creep = t.s.creep
+    ks = [creep - 1] if creep else [k for k in (0, 1) if held and t.nolane[k]]
+    for k in ks:
+        p = pick_creep(t.rows, t.est, k, t.x, t.y, t.gamma, push, smap, g,
+                       t.unheard, g.radio_keep * t.config.robot.comm_range)
+        if p is not None:
+            return Pick("creep", p.guider, Side.of_index(p.k), p.style, p.lane, p.target,
+                        p.phi, ahead=True,
+                        why="no lane reaches the side and the leader may not go on")
+    return None
+
+
+#: The tactics, highest priority first: the first that picks wins.
+TACTICS: tuple[Tactic, ...] = (rear_fill, fill_ahead, gather, row_creep)
+
+
+def choose(t: Tick) -> Pick | None:
+    """The first pick of :data:`TACTICS`, or None."""
+    for rule in TACTICS:
+        pick = rule(t)
+        if pick is not None:
+            return pick
+    return None

@@ -1,0 +1,154 @@
+"""The leader's state: its modes, its model of the formation, the travellers."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+from robot_agent.controllers import radio
+from robot_agent.controllers.formation import (
+    Point,
+    Rows,
+    Side,
+)
+
+MOVE = "moving-to-the-goal"
+STOP_S = "stop"
+
+
+@dataclass(frozen=True, slots=True)
+class Traveller:
+    """A guider the leader has ordered to move."""
+
+    id: str
+    row: int
+    """The row whose slot it will fill."""
+    style: int
+    phase: str
+    """``fic`` or ``line`` (the last order given)."""
+    n: int
+    """The number of that order."""
+    phi: float
+    since: int
+    """Tick of the first order."""
+    lane: tuple[Point, ...] = ()
+    """The E1G order's lane (offsets from the guider's estimated position)."""
+    rear: bool = False
+    """A rear fill: it lines up beside the pusher (ref ``P``) and joins its
+    row as the tail."""
+    target: Point = (0.0, 0.0)
+    """Rear fill: the map point beside the pusher it was sent to."""
+    seen: Point | None = None
+    """Where the leader last saw it (range and bearing), map frame."""
+    still: int = 0
+    """Ticks the leader has seen it stand still (at its lane's end, short of
+    the lining-up reach because the leader moved on after the order)."""
+    ahead: bool = False
+    """A fill ahead (with ``rear``: it lines up by itself at ``target``, a
+    slot the leader has yet to reach) and joins its row ahead of the head."""
+
+
+@dataclass(frozen=True, slots=True)
+class LeaderState:
+    mode: str
+    path: tuple[Point, ...]
+    """Planned waypoints (empty until the first tick, when the pose is known)."""
+    seg: int
+    """Current path segment."""
+    done: bool
+    """Arrived at the path's end: stays in stop."""
+    gamma: float
+    """Target heading, map frame, rad."""
+    rows: Rows
+    """Rows 1 and 2 as the leader models them, head first."""
+    est: tuple[tuple[str, float, float], ...]
+    """Estimated map position of each guider in a row (where it stopped)."""
+    travellers: tuple[Traveller, ...]
+    gossip: radio.Table
+    dead: tuple[str, ...]
+    next_n: int
+    phis: tuple[float, float]
+    """Last VEDF rotation per row, map frame."""
+    ticks: int
+    push_last: tuple[float, float] | None = None
+    """Where the pusher was last seen (range and bearing), map frame."""
+    pusher_heard: bool = False
+    """The pusher's gossip has reached the leader at least once."""
+    wall: radio.WallOrder | None = None
+    """The wall order the pusher has yet to acknowledge."""
+    creep: int = 0
+    """The row (1, 2) stepping up a slot at a time (row creep), 0 for none."""
+    tactic: str = ""
+    """Debug: the tactic that held the leader this tick and why (see
+    :data:`robot_agent.controllers.leader.tactics.TACTICS`), empty for none."""
+
+
+class SlotPick(NamedTuple):
+    """The cyclic shift's pick for a slot at the leader."""
+
+    guider: str
+    style: int
+    """Its lane (:attr:`Side.style` of the row whose outside it runs along)."""
+    lane: tuple[Point, ...]
+    """Offsets from the guider's estimated position, map frame."""
+
+
+class RearPick(NamedTuple):
+    """A rear fill's (or fall-back's) pick: a point beside the pusher."""
+
+    guider: str
+    style: int
+    lane: tuple[Point, ...]
+    target: Point
+    """Map frame: where it lines up by itself."""
+
+
+class GatherPick(NamedTuple):
+    """A gather's pick (``k``: 0 for row 1's side): it lines up by itself at
+    ``target`` and joins that row as its tail."""
+
+    guider: str
+    k: int
+    style: int
+    lane: tuple[Point, ...]
+    target: Point
+
+
+class SidePick(NamedTuple):
+    """A fill ahead's or row creep's pick (``k``: 0 for row 1's side)."""
+
+    guider: str
+    k: int
+    style: int
+    lane: tuple[Point, ...]
+    target: Point
+    phi: float
+    """VEDF rotation, map frame."""
+
+
+@dataclass(frozen=True, slots=True)
+class Pick:
+    """A tactic's decision: who goes where, which way round, and why."""
+
+    kind: str
+    """The tactic: ``rear-fill``, ``fall-back``, ``fill-ahead``, ``gather``, ``creep``."""
+    guider: str
+    side: Side
+    """The row it joins."""
+    style: int
+    """Its lane (:attr:`Side.style`)."""
+    lane: tuple[Point, ...]
+    target: Point
+    """Map frame: the point it lines up at by itself."""
+    phi: float
+    """VEDF rotation, map frame."""
+    ahead: bool = False
+    """It joins its row by where it stands (a fill ahead or a creep step)."""
+    ready: bool = True
+    """Orderable this tick (a rear fill waits while a side is unguarded on the way)."""
+    why: str = ""
+
+    def traveller(self, n: int, tick: int) -> Traveller:
+        """The traveller its order (number ``n``) makes."""
+        return Traveller(self.guider, int(self.side), self.style, "fic", n, self.phi, tick,
+                         self.lane, True, self.target, ahead=self.ahead)

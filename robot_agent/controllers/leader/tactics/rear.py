@@ -1,0 +1,183 @@
+"""Rear fills: a guider beside the pusher where its row ends ahead of it."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from robot_agent.controllers.formation import (
+    Point,
+    Rows,
+    corridor_entry,
+    frame,
+    row_sign,
+)
+from robot_agent.controllers.leader.lanes import lane_clear, robots_clear, route_lane
+from robot_agent.controllers.leader.state import RearPick
+from robot_agent.interfaces import StaticMap
+from robot_agent.params import Gains
+
+
+def pick_rear(rows: Rows, est: dict[str, Point],
+              k: int, push: Point, x: float, y: float, gamma: float,
+              smap: StaticMap | None, g: Gains, keep: frozenset[str] = frozenset()
+              ) -> RearPick | None:
+    """A rear fill for side ``k`` (0: row 1): the other row's tail, its lane
+    and the point beside the pusher it lines up at; None if none fits.
+
+    The row that flanks the pusher on side k ends ahead of it (after an
+    obstacle replaced that row, or when the object chain is long): the
+    leader's cycling only ever adds guiders at the head, so waiting for
+    the pusher there waits for ever. The other row's tail goes to a point
+    on side k beside the pusher, up to one slot ahead of it or half a
+    slot behind (still within ``push_flank`` of it; behind it when an
+    obstacle just ahead will flank it once it moves), the first the map
+    lets a lane reach:
+    backing out behind the formation and the pusher, crossing and coming
+    in from behind (VEDF rotation gamma); or, where an obstacle just
+    behind the pusher closes that way, forward along its own row's
+    outside, round the leader's front and back along side k's outside,
+    coming in from ahead (rotation gamma + pi). Failing both, the guider
+    of the other row nearest behind the pusher crosses the corridor
+    behind it. Only taken from a row longer than row k by two or more,
+    and never its head."""
+    other = 1 - k
+    theirs = [i for i in rows[other] if i in est]
+    mine = [i for i in rows[k] if i in est]
+    if len(theirs) < 2 or len(theirs) - len(mine) < 2:
+        return fall_back(mine, est, k, push, x, y, gamma, smap, g, keep)
+    if theirs[-1] not in keep:  # a radio bridge stays
+        for ahead in _aheads(g):
+            pick = _tail_lane(rows, est, theirs, mine, k, push, ahead, x, y, gamma, smap, g)
+            if pick is not None:
+                return pick
+    pick = _cross_behind(theirs, est, k, push, x, y, gamma, smap, g, keep)
+    if pick is not None:
+        return pick
+    return fall_back(mine, est, k, push, x, y, gamma, smap, g, keep)
+
+
+def _aheads(g: Gains) -> tuple[float, ...]:
+    """How far ahead of the pusher (along gamma) a rear fill's point may be,
+    in the order tried: beside it, half a slot and a slot ahead, half a slot behind."""
+    off = 2 * g.r + g.eps
+    return (0.0, 0.5 * off, off, -0.5 * off)
+
+
+def _tail_lane(rows: Rows, est: dict[str, Point], theirs: Sequence[str], mine: Sequence[str],
+               k: int, push: Point, ahead: float, x: float, y: float, gamma: float,
+               smap: StaticMap | None, g: Gains) -> RearPick | None:
+    """The other row's tail (the last of ``theirs``) to the point ``ahead``
+    of the pusher on side k, by the first clear lane: round the back, up the
+    corridor behind the pusher, or round the leader's front."""
+    gid = theirs[-1]
+    off = 2 * g.r + g.eps
+    width = 2 * g.r + g.s_desired
+    along, lateral, pt = frame(x, y, gamma)
+    need = g.r + g.lane_clear
+    sk = row_sign(k + 1)
+    p0 = est[gid]
+    backs = [along(est[i]) for r in (theirs, mine) for i in r[-1:]]
+    backs += [along(p0), along(push)]
+    crossings = sorted({min(backs) - width, along(push) - width})
+    ap = along(push)
+    style_behind = 1 if k == 0 else -1  # the formation on its left going to row 1's side
+    body = 2 * g.r + 0.25 * g.eps
+    entry = corridor_entry(theirs, est, gid, gamma, 2 - k, off)
+    cu = math.atan2(push[1] - entry[1], push[0] - entry[0])
+    cx, cy = math.cos(cu), math.sin(cu)
+    tgt = pt(ap + ahead, lateral(push) + sk * off)
+    for a_cross in crossings:
+        if along(p0) < a_cross:
+            continue
+        pts = [p0, pt(a_cross, lateral(p0)), pt(a_cross, lateral(tgt)),
+               pt(along(tgt) - width, lateral(tgt))]
+        if smap is None or (lane_clear(smap, [*pts, tgt], need, 0.5 * g.r)
+                            and robots_clear(est, gid, [*pts, tgt], body)):
+            lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
+            return RearPick(gid, style_behind, lane, tgt)
+    # up the empty corridor behind the pusher (an obstacle, or guiders
+    # stranded behind one, close the way round the back)
+    q = (tgt[0] - width * cx, tgt[1] - width * cy)
+    t_c = (q[0] - entry[0]) * cx + (q[1] - entry[1]) * cy
+    if t_c > 0:
+        c = (entry[0] + t_c * cx, entry[1] + t_c * cy)
+        pts = [p0, entry, c, q]
+        if smap is None or (lane_clear(smap, [*pts, tgt], need, 0.5 * g.r)
+                            and robots_clear(est, gid, [*pts, tgt], body)):
+            lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
+            return RearPick(gid, style_behind, lane, tgt)
+    # from ahead: the other row's own lane round the leader's front
+    style = -style_behind
+    front = [(p0[0] + a, p0[1] + b)
+             for a, b in route_lane(rows, est, gid, style, k + 1, x, y, gamma, None, g)]
+    lat_out = sk * (off + width)
+    pts = [p0, *front, pt(0.0, lat_out), pt(along(tgt) + width, lat_out),
+           pt(along(tgt) + width, lateral(tgt))]
+    if smap is None or lane_clear(smap, [*pts, tgt], need, 0.5 * g.r):
+        lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
+        return RearPick(gid, style, lane, tgt)
+    return None
+
+
+def _cross_behind(theirs: Sequence[str], est: dict[str, Point], k: int, push: Point,
+                  x: float, y: float, gamma: float, smap: StaticMap | None, g: Gains,
+                  keep: frozenset[str]) -> RearPick | None:
+    """No lane for the tail (an obstacle behind the formation and another
+    ahead): a guider of the other row standing behind the pusher walls
+    nothing there; the nearest one crosses the empty corridor behind the
+    pusher, straight to side k, and comes in from behind."""
+    off = 2 * g.r + g.eps
+    width = 2 * g.r + g.s_desired
+    along, lateral, pt = frame(x, y, gamma)
+    need = g.r + g.lane_clear
+    body = 2 * g.r + 0.25 * g.eps
+    sk = row_sign(k + 1)
+    ap = along(push)
+    behind = sorted((i for i in theirs[1:-1]
+                     if along(est[i]) <= ap - width and i not in keep),
+                    key=lambda i: -along(est[i]))
+    for gid in behind:
+        p0 = est[gid]
+        for ahead in _aheads(g):
+            tgt = pt(ap + ahead, lateral(push) + sk * off)
+            pts = [p0, pt(along(p0), lateral(tgt)), pt(along(tgt) - width, lateral(tgt))]
+            if smap is None or (lane_clear(smap, [*pts, tgt], need, 0.5 * g.r)
+                                and robots_clear(est, gid, [*pts, tgt], body)):
+                lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
+                return RearPick(gid, 1 if k == 0 else -1, lane, tgt)
+    return None
+
+
+def fall_back(mine: Sequence[str], est: dict[str, Point], k: int, push: Point, x: float,
+              y: float, gamma: float, smap: StaticMap | None, g: Gains,
+              keep: frozenset[str] = frozenset()
+              ) -> RearPick | None:
+    """A rear fill from row k itself: its rearmost guider standing ahead of
+    the pusher (never the head) walks back along the row's line to a point
+    beside the pusher, coming in from ahead.
+
+    The last resort: the first box just behind the pusher closes every way
+    from behind and the second one, ahead on the other side, the way round
+    the leader's front (boxes on alternating sides, close together)."""
+    off = 2 * g.r + g.eps
+    width = 2 * g.r + g.s_desired
+    along, lateral, pt = frame(x, y, gamma)
+    need = g.r + g.lane_clear
+    sk = row_sign(k + 1)
+
+    ap = along(push)
+    fall = [i for i in mine[1:] if along(est[i]) > ap + off + width and i not in keep]
+    if not fall:
+        return None
+    gid = min(fall, key=lambda i: along(est[i]))
+    p0 = est[gid]
+    for ahead in (0.0, 0.5 * off, off, 1.5 * off):
+        tgt = pt(ap + ahead, lateral(push) + sk * off)
+        if along(p0) < along(tgt) + width:
+            break
+        pts = [p0, pt(along(tgt) + width, lateral(tgt))]
+        if smap is None or lane_clear(smap, [*pts, tgt], need, 0.5 * g.r):
+            lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
+            return RearPick(gid, -1 if k == 0 else 1, lane, tgt)
+    return None
