@@ -370,6 +370,11 @@ def print_summary(summary: dict[str, Any], as_json: bool) -> None:
         f"{d['malformed']} malformed, {d['stale']} stale, {d['timeouts']} timeouts"
     )
     print(f"  trajectory_sha256: {summary['trajectory_sha256']}")
+    worst = summary.get("worst_step_ms")
+    if worst:
+        steps = ", ".join(f"{role} {'-' if ms is None else f'{ms:.1f}'}"
+                          for role, ms in worst.items())
+        print(f"  worst controller step (ms): {steps}; overruns: {summary.get('overruns', 0)}")
     if summary.get("record"):
         print(f"  record: {summary['record']}")
     if summary.get("plot"):

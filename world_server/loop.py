@@ -115,6 +115,7 @@ class InprocLink:
 
     def __init__(self, runtimes: Sequence[AgentRuntime], drops: DropCounter) -> None:
         self.runtimes: list[AgentRuntime | None] = list(runtimes)
+        self._all = list(runtimes)
         self.ids = [rt.config.robot_id for rt in runtimes]
         self.drops = drops
         self._acts: list[ActPacket | None] = [None] * len(runtimes)
@@ -137,6 +138,11 @@ class InprocLink:
 
     def lost(self) -> set[int]:
         return set()
+
+    def step_stats(self) -> dict[str, dict[str, Any]]:
+        """Each runtime's :meth:`AgentRuntime.stats_dict`, by robot id (a
+        killed robot's too: its runtime counted up to the kill)."""
+        return {rt.config.robot_id: rt.stats_dict() for rt in self._all}
 
 
 @dataclass
@@ -330,6 +336,29 @@ class Simulation:
         }
 
 
+def step_report(scenario: Scenario, stats: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
+    """The summary's controller timing: ``worst_step_ms`` per role (the
+    slowest single controller step of any robot of that role, wall-clock ms,
+    ``None`` for a role no robot reported), and ``overruns``, the steps that
+    took longer than the period ``dt`` (every robot, and per role), from the
+    runtimes' own counts (:class:`robot_agent.runtime.RuntimeStats`). Wall
+    time only: it has no part in the trajectory."""
+    roles = {r.id: r.role for r in scenario.robots}
+    worst: dict[str, float | None] = {role: None for role in ("leader", "pusher", "guider")}
+    over: dict[str, int] = {role: 0 for role in worst}
+    for rid, st in sorted(stats.items()):
+        role = roles.get(rid)
+        if role is None:
+            continue
+        ms = float(st.get("worst_step_ms", 0.0))
+        prev = worst.get(role)
+        worst[role] = ms if prev is None else max(prev, ms)
+        over[role] = over.get(role, 0) + int(st.get("overruns", 0))
+    return {"worst_step_ms": {k: None if v is None else round(v, 3) for k, v in worst.items()},
+            "overruns": sum(over.values()), "overruns_by_role": over,
+            "step_stats_robots": len([r for r in stats if r in roles])}
+
+
 def make_runtimes(scenario: Scenario, controllers: Mapping[str, Any] | None = None
                   ) -> list[AgentRuntime]:
     """One AgentRuntime per robot, as the agent processes would build them."""
@@ -354,5 +383,6 @@ def run_inproc(scenario: Scenario, options: LoopOptions | None = None,
     drops = DropCounter("world")
     link = InprocLink(make_runtimes(scenario, controllers), drops)
     summary = Simulation(scenario, link, drops, options).run()
+    summary.update(step_report(scenario, link.step_stats()))
     summary.update(mode="inproc", clock=(options or LoopOptions()).clock, processes=0)
     return summary

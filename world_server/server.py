@@ -10,7 +10,7 @@ import zenoh
 
 from robot_agent import keys
 from world_server.agentconfig import agent_configs
-from world_server.loop import DropCounter, LoopOptions, Simulation
+from world_server.loop import DropCounter, LoopOptions, Simulation, step_report
 from world_server.scenario import Scenario
 from world_server.sink import TickFrame
 from world_server.zenoh_world import ZenohLink
@@ -70,6 +70,8 @@ def serve(
             )
         sim = Simulation(scenario, link, drops, options)
         summary = sim.run()
+        # the agents' own step timing, asked before the launcher stops them
+        summary.update(step_report(scenario, link.step_stats()))
         if event_pub is not None:
             from world_server import monitor as mon
 

@@ -13,6 +13,7 @@ packets on each robot's own ``sense`` key, takes acts from
 
 from __future__ import annotations
 
+import json
 import logging
 import threading
 import time
@@ -155,6 +156,24 @@ class ZenohLink:
     def lost(self) -> set[int]:
         with self._cond:
             return {i for i in self._ever_alive - self._alive if i not in self._killed}
+
+    def step_stats(self, timeout: float = 2.0) -> dict[str, dict[str, Any]]:
+        """Each live agent's runtime stats (its ``stats`` queryable,
+        :meth:`AgentRuntime.stats_dict`), by robot id; a robot that does not
+        answer within ``timeout`` s (killed, gone) is left out."""
+        out: dict[str, dict[str, Any]] = {}
+        for i, rid in enumerate(self.ids):
+            if i in self._killed:
+                continue
+            try:
+                replies = self.session.get(keys.robot_prefix(self.run, rid) + "/stats",
+                                           timeout=timeout)
+                for r in replies:
+                    if r.ok is not None:
+                        out[rid] = json.loads(r.ok.payload.to_string())
+            except Exception as exc:  # a stats query must never fail a finished run
+                log.warning("%s: no step stats (%s)", rid, exc)
+        return out
 
     def close(self) -> None:
         entities: list[Any] = [self._live, self._sub, self._queryable, *self._pubs]
