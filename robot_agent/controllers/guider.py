@@ -444,6 +444,72 @@ def _take_order(s: GuiderState, p: Payload) -> GuiderState:
                    ticks=0, ref=o.ref, fix=None)
 
 
+def _lane_end(s: GuiderState, percept: SensePacket, g: Gains) -> GuiderState:
+    """A self-lining order's own E2G: at the lane's end, line up beside its
+    ref, at the order's estimate of the point (or, without one, the point its
+    reading of the ref gives now)."""
+    ex, ey = s.lane[-1]
+    if not (s.wp >= len(s.lane) - 1 and math.hypot(ex - s.dx, ey - s.dy) < g.lane_tol):
+        return s
+    fix = s.goal
+    rnb = neighbour(percept.neighbours, s.ref)
+    if rnb is not None:
+        fx, fy = slot_relative(rnb.distance, rnb.bearing, percept.heading, s.gamma,
+                               s.target_row, 2 * g.r + g.eps)
+        at = (s.dx + fx, s.dy + fy)
+        # the leader's estimate is checked clear on its map, the
+        # reading is not: a pusher that moved on along an obstacle
+        # would put the point into it. The reading only when the
+        # order has no estimate.
+        if fix is None:
+            fix = at
+    return replace(s, mode=LINE, ticks=0, fix=fix)
+
+
+def _lining_up(s: GuiderState, percept: SensePacket, config: AgentConfig, g: Gains
+               ) -> tuple[GuiderState, Command]:
+    """Lining-up (VEDF towards the reference point) until E3G; following in
+    contact while the ref is out of sight."""
+    lead = neighbour(percept.neighbours, s.ref)
+    if s.fix is not None:
+        # a fixed point, tracked by odometry
+        lead = Neighbour(s.ref, 0.0, 0.0)
+    if lead is None:
+        return s, follow_in_contact(percept.ranges, config.robot.sensor_angles, s.style, g,
+                                    s.lost, config.dt, percept.neighbours)
+    off = 2 * g.r + g.eps
+    if s.fix is not None:
+        sx, sy = s.fix[0] - s.dx, s.fix[1] - s.dy
+    else:
+        sx, sy = slot_relative(lead.distance, lead.bearing, percept.heading,
+                               s.gamma, s.target_row, off)
+    dist = math.hypot(sx, sy)
+    behind = (sx * math.cos(percept.heading) + sy * math.sin(percept.heading)) < 0
+    if dist < g.s_eps or (dist < 2 * g.s_eps and behind):
+        # E3G: at the reference point; it is now the head of its row.
+        return replace(s, mode=STOP_S, row=s.target_row, ticks=0), Command(0.0, 0.0)
+    return s, line_up(sx, sy, percept.heading, percept.v, percept.omega, s.phi, g, config.dt)
+
+
+def _on_lane(s: GuiderState, percept: SensePacket, config: AgentConfig, g: Gains
+             ) -> tuple[GuiderState, Command]:
+    """Following the order's lane, waypoint by waypoint; a follower that
+    gets no nearer its waypoint for ``lane_stall_ticks`` squeezes on."""
+    cmd, wp = follow_lane(percept.ranges, config.robot.sensor_angles, s.style, g, s.lane, s.wp,
+                          s.dx, s.dy, percept.heading, percept.neighbours, percept.omega,
+                          s.stall >= g.lane_stall_ticks)
+    d = math.hypot(s.lane[wp][0] - s.dx, s.lane[wp][1] - s.dy)
+    if wp != s.wp:
+        s = replace(s, wp=wp, near=d, stall=0)
+    elif s.stall >= g.lane_stall_ticks:
+        pass  # squeezing, until the next waypoint
+    elif d < s.near - 0.01:
+        s = replace(s, near=d, stall=0)
+    else:
+        s = replace(s, stall=s.stall + 1)
+    return s, cmd
+
+
 class GuiderController:
     """The guider's controller (see the module docstring)."""
 
@@ -484,62 +550,14 @@ class GuiderController:
             seen = min(percept.ranges) < g.s_max if percept.ranges else False
             s = replace(s, lost=0 if seen else (-1 if s.lost < 0 else s.lost + 1))
         if s.mode == FIC and s.auto and s.lane and not aligning:
-            ex, ey = s.lane[-1]
-            if s.wp >= len(s.lane) - 1 and math.hypot(ex - s.dx, ey - s.dy) < g.lane_tol:
-                # the order's own E2G: at the lane's end, line up beside its ref,
-                # at the point its reading gives now (or the order's estimate)
-                fix = s.goal
-                rnb = neighbour(percept.neighbours, s.ref)
-                if rnb is not None:
-                    fx, fy = slot_relative(rnb.distance, rnb.bearing, percept.heading, s.gamma,
-                                           s.target_row, 2 * g.r + g.eps)
-                    at = (s.dx + fx, s.dy + fy)
-                    # the leader's estimate is checked clear on its map, the
-                    # reading is not: a pusher that moved on along an obstacle
-                    # would put the point into it. The reading only when the
-                    # order has no estimate.
-                    if fix is None:
-                        fix = at
-                s = replace(s, mode=LINE, ticks=0, fix=fix)
+            s = _lane_end(s, percept, g)
         if s.mode == LINE:
-            lead = neighbour(percept.neighbours, s.ref)
-            if s.fix is not None:
-                # a fixed point, tracked by odometry
-                lead = Neighbour(s.ref, 0.0, 0.0)
-            if lead is None:
-                cmd_out = follow_in_contact(percept.ranges, angles, s.style, g, s.lost, config.dt,
-                                           percept.neighbours)
-            else:
-                off = 2 * g.r + g.eps
-                if s.fix is not None:
-                    sx, sy = s.fix[0] - s.dx, s.fix[1] - s.dy
-                else:
-                    sx, sy = slot_relative(lead.distance, lead.bearing, percept.heading,
-                                           s.gamma, s.target_row, off)
-                dist = math.hypot(sx, sy)
-                behind = (sx * math.cos(percept.heading) + sy * math.sin(percept.heading)) < 0
-                if dist < g.s_eps or (dist < 2 * g.s_eps and behind):
-                    # E3G: at the reference point; it is now the head of its row.
-                    s = replace(s, mode=STOP_S, row=s.target_row, ticks=0)
-                else:
-                    cmd_out = line_up(sx, sy, percept.heading, percept.v, percept.omega,
-                                      s.phi, g, config.dt)
+            s, cmd_out = _lining_up(s, percept, config, g)
         elif aligning:
             err = math.remainder(s.gamma - percept.heading, 2 * math.pi)
             cmd_out = Command(0.0, clamp(3.0 * err, -g.fic_turn_rate, g.fic_turn_rate))
         elif s.mode == FIC and s.lane:
-            cmd_out, wp = follow_lane(percept.ranges, angles, s.style, g, s.lane, s.wp, s.dx,
-                                      s.dy, percept.heading, percept.neighbours, percept.omega,
-                                      s.stall >= g.lane_stall_ticks)
-            d = math.hypot(s.lane[wp][0] - s.dx, s.lane[wp][1] - s.dy)
-            if wp != s.wp:
-                s = replace(s, wp=wp, near=d, stall=0)
-            elif s.stall >= g.lane_stall_ticks:
-                pass  # squeezing, until the next waypoint
-            elif d < s.near - 0.01:
-                s = replace(s, near=d, stall=0)
-            else:
-                s = replace(s, stall=s.stall + 1)
+            s, cmd_out = _on_lane(s, percept, config, g)
         elif s.mode == FIC:
             cmd_out = follow_in_contact(percept.ranges, angles, s.style, g, s.lost, config.dt,
                                            percept.neighbours)

@@ -9,7 +9,7 @@ from dataclasses import replace
 from typing import Any
 
 from robot_agent.controllers import radio
-from robot_agent.controllers.formation import outside_lane
+from robot_agent.controllers.formation import Side, outside_lane
 from robot_agent.controllers.leader import MOVE, STOP_S, LeaderController, Traveller
 from robot_agent.controllers.leader.guards import sole_flank, walled_run
 from robot_agent.controllers.leader.lanes import gap_clear, lane_clear, robots_clear, route_lane
@@ -573,7 +573,7 @@ def test_a_row_s_rearmost_guider_falls_back_beside_the_pusher_when_no_way_reache
     est = {"G11": (4.45, 0.8), "G12": (4.2, 0.75), "G7": (2.56, 0.69), "G1": (2.3, 0.75),
            **LEFT_STANDS}
     push = (3.43, 0.95)
-    pick = pick_rear(rows, est, 0, push, 4.4, 1.08, 0.0, smap, g)
+    pick = pick_rear(rows, est, Side.RIGHT, push, 4.4, 1.08, 0.0, smap, g)
     assert pick is not None
     gid, style, lane, tgt = pick
     assert gid == "G12" and style == -1  # comes in from ahead
@@ -638,9 +638,9 @@ def test_a_rear_fill_never_takes_the_guider_that_relays_for_the_row_behind_it() 
     push, lx, ly = (4.23, 1.08), 4.99, 1.1
     keep = RadioGraph.build(rows, est, (lx, ly), push, PARAMS.comm_range).bridges()
     assert "G4" in keep and "G10" not in keep and "G2" not in keep
-    free = pick_rear(rows, est, 0, push, lx, ly, 0.0, smap, g)
+    free = pick_rear(rows, est, Side.RIGHT, push, lx, ly, 0.0, smap, g)
     assert free is not None and free[0] == "G4"
-    kept = pick_rear(rows, est, 0, push, lx, ly, 0.0, smap, g, keep)
+    kept = pick_rear(rows, est, Side.RIGHT, push, lx, ly, 0.0, smap, g, keep)
     assert kept is not None and kept[0] not in keep
 
 
@@ -730,7 +730,8 @@ def test_the_leader_fills_ahead_before_the_second_box_closes_the_way_round_its_f
     pick = pick_ahead(AHEAD_ROWS, est, path, 0, 3.62, 1.0, 0.0, push, smap, g, frozenset)
     assert pick is not None
     gid, k, style, lane, tgt, phi = pick
-    assert (gid, k, style) == ("G13", 0, -1)  # the left tail, to row 1, along row 2's outside
+    # the left tail, to row 1, along row 2's outside
+    assert (gid, k, style) == ("G13", Side.RIGHT, -1)
     assert math.hypot(tgt[0] - (3.62 + g.advance), tgt[1] - 0.75) < 1e-9
     assert abs(phi - math.pi / 2) < 1e-9  # lines up from outside the row
     p0 = est[gid]
@@ -813,13 +814,13 @@ def test_a_slope_whose_apex_comes_just_ahead_walls_the_pusher_too() -> None:
 
     g = _gains(cfg)
     gamma = 0.119
-    run = walled_run(tri, (3.249, 0.955), gamma, 0, cfg, g)
+    run = walled_run(tri, (3.249, 0.955), gamma, Side.RIGHT, cfg, g)
     assert 0.3 < run < 0.5
     # a pusher that stands further back, the apex more than a slot ahead:
     # not walled yet (a rear fill has room there)
-    assert walled_run(tri, (2.9, 0.955), gamma, 0, cfg, g) == 0.0
+    assert walled_run(tri, (2.9, 0.955), gamma, Side.RIGHT, cfg, g) == 0.0
     # the left side has nothing near
-    assert walled_run(tri, (3.249, 0.955), gamma, 1, cfg, g) == 0.0
+    assert walled_run(tri, (3.249, 0.955), gamma, Side.LEFT, cfg, g) == 0.0
 
 
 def test_a_box_where_no_guider_fits_beside_the_pusher_walls_it() -> None:
@@ -833,12 +834,12 @@ def test_a_box_where_no_guider_fits_beside_the_pusher_walls_it() -> None:
     smap = StaticMap(size=(7.0, 2.0), obstacles=boxes, goal=(6.3, 1.0), goal_radius=0.4)
     cfg = config(smap)
     g = _gains(cfg)
-    run = walled_run(smap, (4.9, 1.04), 0.0, 1, cfg, g)
+    run = walled_run(smap, (4.9, 1.04), 0.0, Side.LEFT, cfg, g)
     assert 0.55 < run < 0.75  # to the box's end (x 5.45) and a little beyond
     # the same box 0.15 m further out leaves a slot with room: not walled
     far = StaticMap(size=(7.0, 2.0), obstacles=(boxes[0], _centred_box(5.2, 1.75, 0.5, 0.5)),
                     goal=(6.3, 1.0), goal_radius=0.4)
-    assert walled_run(far, (4.9, 1.04), 0.0, 1, config(far), g) == 0.0
+    assert walled_run(far, (4.9, 1.04), 0.0, Side.LEFT, config(far), g) == 0.0
 
 
 #: ``alternating`` at 222 s: the pusher beside the second box's start, the left
@@ -870,7 +871,7 @@ def test_guiders_that_hang_on_the_pusher_alone_are_gathered_before_it_moves_on()
                           PARAMS.comm_range)
     assert pick is not None
     gid, k, style, lane, tgt = pick
-    assert (gid, k, style) == ("G10", 0, +1)
+    assert (gid, k, style) == ("G10", Side.RIGHT, +1)
     assert abs(tgt[0] - 3.92) < 0.01 and abs(tgt[1] - 0.74) < 0.01
     p0 = est[gid]
     pts = [p0, *((p0[0] + a, p0[1] + b) for a, b in lane)]
@@ -1077,11 +1078,11 @@ def test_a_row_no_lane_reaches_creeps_up_a_step_at_a_time_within_radio_reach() -
     est = dict(CREEP_STANDS)
 
     def pick() -> Any:
-        return pick_creep(CREEP_ROWS, est, 1, x, y, 0.0, push, smap, g, set(), reach)
+        return pick_creep(CREEP_ROWS, est, Side.LEFT, x, y, 0.0, push, smap, g, set(), reach)
 
     # the head first, but no further than the radio keep from the one behind
     gid, k, style, lane, tgt, phi = pick()
-    assert (gid, k, style, phi) == ("G10", 1, -1, 0.0)
+    assert (gid, k, style, phi) == ("G10", Side.LEFT, -1, 0.0)
     assert math.isclose(tgt[0], est["G4"][0] + reach) and math.isclose(tgt[1], 1.2)
     assert lane == ((tgt[0] - 3.84, 0.0),)  # along its own line, clear of the objects
     row = CREEP_ROWS[1]
@@ -1111,8 +1112,8 @@ def test_a_row_no_lane_reaches_creeps_up_a_step_at_a_time_within_radio_reach() -
     # no creep through an obstacle, nor for a guider the leader does not hear
     est = dict(CREEP_STANDS)
     wall = replace(smap, obstacles=(*boxes, _centred_box(3.9, 1.2, 0.06, 0.2)))
-    assert pick_creep(CREEP_ROWS, est, 1, x, y, 0.0, push, wall, g, set(), reach) is None
-    assert pick_creep(CREEP_ROWS, est, 1, x, y, 0.0, push, smap, g, {"G10"}, reach) is None
+    assert pick_creep(CREEP_ROWS, est, Side.LEFT, x, y, 0.0, push, wall, g, set(), reach) is None
+    assert pick_creep(CREEP_ROWS, est, Side.LEFT, x, y, 0.0, push, smap, g, {"G10"}, reach) is None
 
 
 def test_a_leader_held_with_no_lane_to_a_side_orders_that_row_to_creep_up() -> None:

@@ -9,11 +9,7 @@ from dataclasses import dataclass
 
 from robot_agent.controllers import planner
 from robot_agent.controllers._common import sector
-from robot_agent.controllers.formation import (
-    Point,
-    Rows,
-    row_sign,
-)
+from robot_agent.controllers.formation import SIDES, Point, Rows, Side, row_sign
 from robot_agent.interfaces import AgentConfig, SensePacket, StaticMap
 from robot_agent.params import Gains
 
@@ -125,10 +121,10 @@ def pusher_unflanked(rows: Rows, est: dict[str, Point],
     return model_free_side(rows, est, push, gamma, config, g) is not None
 
 
-def walled_run(smap: StaticMap, push: Point, gamma: float, k: int, config: AgentConfig,
+def walled_run(smap: StaticMap, push: Point, gamma: float, side: Side, config: AgentConfig,
                g: Gains) -> float:
     """How far along gamma from ``push`` an obstacle on the map walls the
-    pusher's side k (0: right): the gap between the pusher's side and it
+    pusher's ``side``: the gap between the pusher's side and it
     is narrower than any object and than a guider, or the point a slot
     out (2r + eps, where a guider would stand) keeps less than r +
     ``lane_clear`` from it, as the leader's own slot test has it (no
@@ -138,7 +134,7 @@ def walled_run(smap: StaticMap, push: Point, gamma: float, k: int, config: Agent
     pushes are beside the obstacle already: before a triangle's apex the
     pusher's side had 0.22 m, too narrow for a guider's lane and beyond
     its rays, and the wall began 0.1 m on); 0 if it is not walled there."""
-    sk = row_sign(k + 1)
+    sk = side.sign
     gap = min([2 * g.r, *(2 * o for o in config.object_radii)])
     step = 0.5 * g.r
     ux, uy = math.cos(gamma), math.sin(gamma)
@@ -164,22 +160,22 @@ def walled_run(smap: StaticMap, push: Point, gamma: float, k: int, config: Agent
 
 def model_free_side(rows: Rows, est: dict[str, Point],
                     push: Point, gamma: float, config: AgentConfig, g: Gains
-                    ) -> int | None:
-    """The first side (0: row 1's) on which, by the model, no guider of that
+                    ) -> Side | None:
+    """The first side (row 1's first) on which, by the model, no guider of that
     row stands within ``push_flank`` of the pusher and the map has no
     obstacle; None if both are flanked."""
     off = 2 * g.r + g.eps
-    for k in (0, 1):
-        sk = row_sign(k + 1)
+    for side in SIDES:
+        sk = side.sign
         fx = push[0] + sk * off * -math.sin(gamma)
         fy = push[1] + sk * off * math.cos(gamma)
         if any(math.hypot(est[i][0] - fx, est[i][1] - fy) < g.push_flank - off
-               for i in rows[k] if i in est):
+               for i in rows[side.index] if i in est):
             continue
         smap = config.static_map
         if smap is not None and planner.clearance(smap, fx, fy) < g.r + g.s_max:
             continue
-        return k
+        return side
     return None
 
 

@@ -11,6 +11,7 @@ from robot_agent.controllers._common import wrap
 from robot_agent.controllers.formation import (
     Point,
     Rows,
+    Side,
     corridor_entry,
     frame,
     outside_lane,
@@ -49,10 +50,9 @@ def robots_clear(est: dict[str, Point], skip: str, pts: Sequence[Point], need: f
 ROUTES = ((False, 0.0), (True, 0.0), (True, 0.5), (True, 1.0), (True, -0.5))
 
 
-def route_lane(rows: Rows, est: dict[str, Point],
-         gid: str, style: int, row: int, x: float, y: float, gamma: float,
-         push: Point | None, g: Gains, corridor: bool = False,
-         shift: float = 0.0) -> tuple[Point, ...]:
+def route_lane(rows: Rows, est: dict[str, Point], gid: str, style: int, row: int, x: float,
+               y: float, gamma: float, push: Point | None, g: Gains, corridor: bool = False,
+               shift: float = 0.0) -> tuple[Point, ...]:
     """The route for ``gid`` to row ``row``'s slot along lane ``style``, on the model.
 
     Lane row j (1 for style +1, 2 for -1). A guider of row j steps out
@@ -80,40 +80,10 @@ def route_lane(rows: Rows, est: dict[str, Point],
     p0 = est[gid]
     pts: list[Point] = []
     if corridor:
-        own = 1 if gid in rows[0] else 2
-        if push is None or gid not in rows[own - 1]:
+        up_corridor = _corridor_legs(rows, est, gid, j, push, gamma, shift, g)
+        if up_corridor is None:
             return ()
-        # in the corridor's own frame (see _corridor_entry)
-        entry = corridor_entry(rows[own - 1], est, gid, gamma, own, off)
-        cu = math.atan2(push[1] - entry[1], push[0] - entry[0])
-        cx, cy = math.cos(cu), math.sin(cu)
-        # run ``shift`` further from its own row (past guiders standing in it)
-        si = -row_sign(own)
-        entry = (entry[0] + shift * si * -cy, entry[1] + shift * si * cx)
-
-        def up(p: Point) -> float:
-            return (p[0] - entry[0]) * cx + (p[1] - entry[1]) * cy
-
-        # It steps out just behind the pusher and behind the part of row j
-        # that stands there; guiders of row j stranded further back (behind
-        # an obstacle, like this one) it passes in the corridor.
-        reach = up(push) - width
-        start: str | None = None
-        for i in sorted((i for i in rows[j - 1] if i in est and i != gid),
-                        key=lambda i: -up(est[i])):
-            if up(est[i]) <= reach - width:
-                break
-            reach = min(reach, up(est[i]) - width)
-            start = i
-        if reach < 0:
-            return ()
-        c = (entry[0] + reach * cx, entry[1] + reach * cy)
-        out = off + width  # row j's outside, from the corridor's centre
-        pts.append(entry)
-        pts.append(c)
-        pts.append((c[0] + sj * out * -cy, c[1] + sj * out * cx))
-        if start is not None:
-            pts.extend(outside_lane(rows, est, j, width, start, gamma))
+        pts.extend(up_corridor)
     elif gid in rows[j - 1]:
         pts.extend(outside_lane(rows, est, j, width, gid, gamma))
     else:
@@ -136,20 +106,64 @@ def route_lane(rows: Rows, est: dict[str, Point],
     return tuple((px - p0[0], py - p0[1]) for px, py in pts)
 
 
+def _corridor_legs(rows: Rows, est: dict[str, Point], gid: str, j: int, push: Point | None,
+                   gamma: float, shift: float, g: Gains) -> list[Point] | None:
+    """:func:`route_lane`'s corridor legs (map points): into the corridor,
+    up it (``shift`` further from the guider's own row) to just behind the
+    pusher and the part of row j standing by it, out to row j's outside and
+    along it past row j's guiders stranded further back; None if the
+    corridor route does not apply."""
+    off = 2 * g.r + g.eps
+    width = 2 * g.r + g.s_desired
+    sj = row_sign(j)
+    own = 1 if gid in rows[0] else 2
+    if push is None or gid not in rows[own - 1]:
+        return None
+    # in the corridor's own frame (see corridor_entry)
+    entry = corridor_entry(rows[own - 1], est, gid, gamma, own, off)
+    cu = math.atan2(push[1] - entry[1], push[0] - entry[0])
+    cx, cy = math.cos(cu), math.sin(cu)
+    # run ``shift`` further from its own row (past guiders standing in it)
+    si = -row_sign(own)
+    entry = (entry[0] + shift * si * -cy, entry[1] + shift * si * cx)
+
+    def up(p: Point) -> float:
+        return (p[0] - entry[0]) * cx + (p[1] - entry[1]) * cy
+
+    # It steps out just behind the pusher and behind the part of row j
+    # that stands there; guiders of row j stranded further back (behind
+    # an obstacle, like this one) it passes in the corridor.
+    reach = up(push) - width
+    start: str | None = None
+    for i in sorted((i for i in rows[j - 1] if i in est and i != gid),
+                    key=lambda i: -up(est[i])):
+        if up(est[i]) <= reach - width:
+            break
+        reach = min(reach, up(est[i]) - width)
+        start = i
+    if reach < 0:
+        return None
+    c = (entry[0] + reach * cx, entry[1] + reach * cy)
+    out = off + width  # row j's outside, from the corridor's centre
+    pts = [entry, c, (c[0] + sj * out * -cy, c[1] + sj * out * cx)]
+    if start is not None:
+        pts.extend(outside_lane(rows, est, j, width, start, gamma))
+    return pts
+
+
 def round_front(rows: Rows,
-                est: dict[str, Point], gid: str, other: int, x: float, y: float,
+                est: dict[str, Point], gid: str, own: Side, x: float, y: float,
                 gamma: float, smap: StaticMap, g: Gains, fr: float = 0.0
                 ) -> list[Point] | None:
-    """Row ``other``'s guider ``gid``: its lane along its row's outside and
+    """Row ``own``'s guider ``gid``: its lane along its row's outside and
     across the front of a leader at (x, y) heading gamma, ``fr`` ahead of
     it (at least 2r + s_desired + r), to the other side's outside (map
     points, from where it stands); None if the map closes it."""
     off = 2 * g.r + g.eps
     width = 2 * g.r + g.s_desired
     fr = max(fr, 2 * g.r + g.s_desired + g.r)
-    sj = row_sign(other + 1)
-    style = 1 if other == 0 else -1
-    lane = route_lane(rows, est, gid, style, other + 1, x, y, gamma, None, g)
+    sj = own.sign
+    lane = route_lane(rows, est, gid, own.style, own, x, y, gamma, None, g)
     if not lane:
         return None
     _, _, pt = frame(x, y, gamma)

@@ -7,7 +7,7 @@ import math
 from dataclasses import replace
 
 from robot_agent.controllers import radio
-from robot_agent.controllers.formation import SIDES, slot_map
+from robot_agent.controllers.formation import SIDES, Side, slot_map
 from robot_agent.controllers.leader.guards import (
     lead_reach,
     pusher_near,
@@ -64,10 +64,10 @@ def wall_order(t: Tick, pick: Pick | None, n: int) -> tuple[radio.WallOrder | No
     if wall is None and not (pick is not None and pick.kind == "gather") and pf is not None \
             and rep is not None and rep.stopped and push is not None and smap is not None:
         sides, run = 0, math.inf
-        for k in (0, 1):
-            d = 0.0 if pf[k] else walled_run(smap, push, t.gamma, k, t.config, t.g)
+        for side in SIDES:
+            d = 0.0 if pf[side.index] else walled_run(smap, push, t.gamma, side, t.config, t.g)
             if d > 0.0:
-                sides |= radio.FLANK_RIGHT if k == 0 else radio.FLANK_LEFT
+                sides |= radio.FLANK_RIGHT if side is Side.RIGHT else radio.FLANK_LEFT
                 run = min(run, d)
         if sides:
             wall = radio.WallOrder(n, sides, run)

@@ -15,7 +15,7 @@ import math
 from collections.abc import Callable
 
 from robot_agent.controllers._common import wrap
-from robot_agent.controllers.formation import Side
+from robot_agent.controllers.formation import SIDES, Side
 from robot_agent.controllers.leader.guards import pusher_near
 from robot_agent.controllers.leader.state import STOP_S, Pick
 from robot_agent.controllers.leader.tactics.alternating import (
@@ -44,13 +44,12 @@ def rear_fill(t: Tick) -> Pick | None:
     at the path's end."""
     if t.mode != STOP_S or t.want_rear is None or t.push_last is None or t.rear_busy:
         return None
-    k = t.want_rear
-    p = pick_rear(t.rows, t.est, k, t.push_last, t.x, t.y, t.gamma, t.smap, t.g, t.keep())
+    side = t.want_rear
+    p = pick_rear(t.rows, t.est, side, t.push_last, t.x, t.y, t.gamma, t.smap, t.g, t.keep())
     if p is None or p.guider in t.unheard:
         return None
-    side = Side.of_index(k)
     from_behind = p.style == side.style
-    fall = p.guider in t.rows[k]
+    fall = p.guider in t.rows[side.index]
     return Pick("fall-back" if fall else "rear-fill", p.guider, side, p.style, p.lane,
                 p.target, wrap(t.gamma if from_behind else t.gamma + math.pi),
                 ready=t.done or t.both_guarded,
@@ -66,7 +65,7 @@ def fill_ahead(t: Tick) -> Pick | None:
     p = pick_ahead(t.rows, t.est, t.s.path, t.seg, t.x, t.y, t.gamma, push, smap, t.g, t.keep)
     if p is None or p.guider in t.unheard:
         return None
-    return Pick("fill-ahead", p.guider, Side.of_index(p.k), p.style, p.lane, p.target, p.phi,
+    return Pick("fill-ahead", p.guider, p.side, p.style, p.lane, p.target, p.phi,
                 ahead=True, why="the way round the front closes at the next stop")
 
 
@@ -84,7 +83,7 @@ def gather(t: Tick) -> Pick | None:
                     t.config.robot.comm_range)
     if p is None or p.guider in t.unheard:
         return None
-    return Pick("gather", p.guider, Side.of_index(p.k), p.style, p.lane, p.target, t.gamma,
+    return Pick("gather", p.guider, p.side, p.style, p.lane, p.target, t.gamma,
                 why=f"{len(hang)} guider(s) joined to the leader only through the pusher")
 
 
@@ -106,12 +105,12 @@ def row_creep(t: Tick) -> Pick | None:
         and rep is not None and rep.age <= g.dead_ticks \
         and rep.stopped and pusher_near(t.percept, g)
     creep = t.s.creep
-    ks = [creep - 1] if creep else [k for k in (0, 1) if held and t.nolane[k]]
-    for k in ks:
-        p = pick_creep(t.rows, t.est, k, t.x, t.y, t.gamma, push, smap, g,
+    sides = [Side(creep)] if creep else [s for s in SIDES if held and t.nolane[s.index]]
+    for side in sides:
+        p = pick_creep(t.rows, t.est, side, t.x, t.y, t.gamma, push, smap, g,
                        t.unheard, g.radio_keep * t.config.robot.comm_range)
         if p is not None:
-            return Pick("creep", p.guider, Side.of_index(p.k), p.style, p.lane, p.target,
+            return Pick("creep", p.guider, p.side, p.style, p.lane, p.target,
                         p.phi, ahead=True,
                         why="no lane reaches the side and the leader may not go on")
     return None

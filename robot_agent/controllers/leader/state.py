@@ -104,21 +104,22 @@ class RearPick(NamedTuple):
 
 
 class GatherPick(NamedTuple):
-    """A gather's pick (``k``: 0 for row 1's side): it lines up by itself at
-    ``target`` and joins that row as its tail."""
+    """A gather's pick: it lines up by itself at ``target`` beside the
+    pusher and joins ``side``'s row as its tail."""
 
     guider: str
-    k: int
+    side: Side
     style: int
     lane: tuple[Point, ...]
     target: Point
 
 
 class SidePick(NamedTuple):
-    """A fill ahead's or row creep's pick (``k``: 0 for row 1's side)."""
+    """A fill ahead's or row creep's pick: it lines up by itself at ``target``
+    and joins ``side``'s row by where it stands."""
 
     guider: str
-    k: int
+    side: Side
     style: int
     lane: tuple[Point, ...]
     target: Point

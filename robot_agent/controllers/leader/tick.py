@@ -7,7 +7,7 @@ import math
 from dataclasses import dataclass, field
 
 from robot_agent.controllers import planner, radio
-from robot_agent.controllers.formation import SIDES, Point, Rows, slot_map
+from robot_agent.controllers.formation import SIDES, Point, Rows, Side, slot_map
 from robot_agent.controllers.leader.guards import (
     model_free_side,
     no_guider_fits,
@@ -67,8 +67,8 @@ class Tick:
     """The pusher's gossip entry, if any."""
     p_flank: Pair | None = None
     """The pusher's own word on its flanks, when fresh."""
-    want_rear: int | None = None
-    """The side (0: row 1's) a rear fill should go to."""
+    want_rear: Side | None = None
+    """The side a rear fill should go to."""
     alone: bool = False
     """Going on would leave the leader out of radio reach of everyone."""
     _graphs: tuple[RadioGraph, RadioGraph] | None = None
@@ -190,9 +190,9 @@ def pusher_word(t: Tick) -> None:
     pf, rows = t.p_flank, t.rows
     if pf is not None and rep is not None and rep.stopped \
             and not (pf[0] and pf[1]) and t.push_last is not None:
-        t.want_rear = 0 if not pf[0] else 1
+        t.want_rear = Side.RIGHT if not pf[0] else Side.LEFT
         if not pf[0] and not pf[1] and len(rows[1]) < len(rows[0]):
-            t.want_rear = 1
+            t.want_rear = Side.LEFT
     elif pf is None and t.push_last is not None and not pusher_near(t.percept, g):
         t.want_rear = model_free_side(rows, t.est, t.push_last, t.gamma, t.config, g)
 

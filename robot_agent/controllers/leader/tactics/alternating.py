@@ -4,15 +4,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from collections.abc import Set as AbstractSet
 
 from robot_agent.controllers import planner, radio
 from robot_agent.controllers._common import wrap
 from robot_agent.controllers.formation import (
+    SIDES,
     Point,
     Rows,
+    Side,
     corridor_entry,
     frame,
-    row_sign,
     slot_map,
 )
 from robot_agent.controllers.leader.lanes import gap_clear, lane_clear, robots_clear, round_front
@@ -31,7 +33,7 @@ def pick_ahead(rows: Rows, est: dict[str, Point],
                push: Point, smap: StaticMap, g: Gains,
                keep: Callable[[], frozenset[str]]
                ) -> SidePick | None:
-    """A fill ahead: (guider, side k, style, lane, target, phi), or None.
+    """A fill ahead: (guider, side, style, lane, target, phi), or None.
 
     Boxes on alternating sides, close together: side k's row is stranded
     behind the first box, and its slots beyond are filled round the
@@ -53,19 +55,19 @@ def pick_ahead(rows: Rows, est: dict[str, Point],
     body = 2 * g.r + 0.25 * g.eps
     _, _, s0, _ = planner.project(path, x, y, seg)
     nxt = [planner.point_at(path, s0 + i * g.advance) for i in range(1, AHEAD_MAX + 1)]
-    for k in (0, 1):
-        other = 1 - k
-        theirs = [i for i in rows[other] if i in est]
-        mine = [i for i in rows[k] if i in est]
+    for side in SIDES:
+        other = side.other
+        theirs = [i for i in rows[other.index] if i in est]
+        mine = [i for i in rows[side.index] if i in est]
         if len(theirs) < 3 or len(theirs) - len(mine) < 2:
             continue
         x1, y1, g1 = nxt[0]
-        s1 = slot_map(x1, y1, g1, k + 1, off)
+        s1 = slot_map(x1, y1, g1, side, off)
         if planner.clearance(smap, s1[0], s1[1]) < need:
             continue
-        sj = row_sign(other + 1)
+        sj = other.sign
         gid = theirs[-1]
-        style = 1 if other == 0 else -1  # along the other row's outside
+        style = other.style  # along the other row's outside
         p0 = est[gid]
         # (the fills ahead already standing there: it crosses ahead of them)
         along0, _, pt0 = frame(x, y, gamma)
@@ -76,25 +78,13 @@ def pick_ahead(rows: Rows, est: dict[str, Point],
                                             g) is not None:
             continue  # no way round now, or still one at the next stop
         dx, dy = x1 - x, y1 - y
-        base = tuple(i for i in rows[k] if i not in est or along0(est[i]) < 0.5 * g.advance)
-        rows_b = (base, rows[1]) if k == 0 else (rows[0], base)
-        if pick_slot(rows_b, est, k + 1, x1, y1, g1, smap, g, set(), None,
+        base = tuple(i for i in rows[side.index]
+                     if i not in est or along0(est[i]) < 0.5 * g.advance)
+        rows_b = (base, rows[1]) if side is Side.RIGHT else (rows[0], base)
+        if pick_slot(rows_b, est, side, x1, y1, g1, smap, g, set(), None,
                       (push[0] + dx, push[1] + dy), None, keep()) is not None:
             continue  # somebody will have a lane there
-        # the slots to fill: up to the first stop with the corridor open
-        # behind the pusher (room for a guider to step out to side k)
-        want: list[tuple[Point, float]] = []
-        for qx, qy, qg in nxt:
-            sq = slot_map(qx, qy, qg, k + 1, off)
-            if planner.clearance(smap, sq[0], sq[1]) < need:
-                break
-            along, lateral, pt = frame(qx, qy, qg)
-            pq = (push[0] + qx - x, push[1] + qy - y)
-            a_c = along(pq) - width
-            if lane_clear(smap, [pt(a_c, lateral(pq)), pt(a_c, -sj * (off + width))],
-                           need, 0.5 * g.r):
-                break
-            want.append((sq, qg))
+        want = _slots_to_fill(nxt, side, push, x, y, smap, g)
         if gid in keep():
             continue
         # the nearest slot not yet filled: each stands within radio reach
@@ -109,16 +99,41 @@ def pick_ahead(rows: Rows, est: dict[str, Point],
                 and robots_clear(est, gid, [*pts, sq], body)):
             continue
         lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
-        phi = wrap(qg - row_sign(k + 1) * 0.5 * math.pi)
-        return SidePick(gid, k, style, lane, sq, phi)
+        phi = wrap(qg - side.sign * 0.5 * math.pi)
+        return SidePick(gid, side, style, lane, sq, phi)
     return None
 
 
+def _slots_to_fill(nxt: Sequence[tuple[float, float, float]], side: Side, push: Point, x: float,
+                   y: float, smap: StaticMap, g: Gains) -> list[tuple[Point, float]]:
+    """A fill ahead's slots on ``side`` (map point, heading there): at the
+    leader's next stops ``nxt``, up to the first with the corridor open
+    behind the pusher (room for a guider to step out to side k), or the
+    first whose slot no guider fits in."""
+    off = 2 * g.r + g.eps
+    width = 2 * g.r + g.s_desired
+    need = g.r + g.lane_clear
+    sj = side.other.sign
+    want: list[tuple[Point, float]] = []
+    for qx, qy, qg in nxt:
+        sq = slot_map(qx, qy, qg, side, off)
+        if planner.clearance(smap, sq[0], sq[1]) < need:
+            break
+        along, lateral, pt = frame(qx, qy, qg)
+        pq = (push[0] + qx - x, push[1] + qy - y)
+        a_c = along(pq) - width
+        if lane_clear(smap, [pt(a_c, lateral(pq)), pt(a_c, -sj * (off + width))],
+                      need, 0.5 * g.r):
+            break
+        want.append((sq, qg))
+    return want
+
+
 def pick_creep(rows: Rows, est: dict[str, Point],
-               k: int, x: float, y: float, gamma: float, push: Point, smap: StaticMap,
-               g: Gains, unheard: set[str], reach: float
+               side: Side, x: float, y: float, gamma: float, push: Point, smap: StaticMap,
+               g: Gains, unheard: AbstractSet[str], reach: float
                ) -> SidePick | None:
-    """The next step of a row creep on side k: (guider, k, style, lane,
+    """The next step of a row creep on ``side``: (guider, side, style, lane,
     target, phi), or None when that row stands closed up.
 
     Boxes on alternating sides, close together: the row of side k is
@@ -139,9 +154,9 @@ def pick_creep(rows: Rows, est: dict[str, Point],
     need = g.r + g.lane_clear
     body = 2 * g.r + 0.25 * g.eps
     along, lateral, pt = frame(x, y, gamma)
-    lat = lateral(slot_map(x, y, gamma, k + 1, off))
+    lat = lateral(slot_map(x, y, gamma, side, off))
     back = along(push) - off
-    row = rows[k]
+    row = rows[side.index]
     short = False  # a guider beside the objects stands short of its slot
     for i, gid in enumerate(row):
         rear = -i * off < back
@@ -171,7 +186,7 @@ def pick_creep(rows: Rows, est: dict[str, Point],
                 and robots_clear({**est, radio.PUSHER: push}, gid, pts, body)):
             return None
         lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
-        return SidePick(gid, k, 1 if k == 0 else -1, lane, pts[-1], gamma)
+        return SidePick(gid, side, side.style, lane, pts[-1], gamma)
     return None
 
 
@@ -179,7 +194,7 @@ def pick_gather(rows: Rows,
                 est: dict[str, Point], hang: frozenset[str], push: Point, x: float,
                 y: float, gamma: float, smap: StaticMap, g: Gains, comm: float
                 ) -> GatherPick | None:
-    """A gather: (guider, side k, style, lane, target), or None.
+    """A gather: (guider, side, style, lane, target), or None.
 
     Guiders ``hang`` on the pusher alone (:func:`_hanging`): a row
     stranded behind the second of two boxes on alternating sides while
@@ -195,21 +210,21 @@ def pick_gather(rows: Rows,
     body = 2 * g.r + 0.25 * g.eps
     link = LINK * comm
     along, lateral, pt = frame(x, y, gamma)
-    for kh in (0, 1):
-        mine = [i for i in rows[kh] if i in hang and i in est]
+    for hung in SIDES:
+        mine = [i for i in rows[hung.index] if i in hang and i in est]
         if not mine:
             continue
-        k = 1 - kh
-        sk = row_sign(k + 1)
+        side = hung.other
+        sk = side.sign
         anchor = min(mine, key=lambda i: math.hypot(est[i][0] - push[0],
                                                     est[i][1] - push[1]))
         joined = [est[i] for r in rows for i in r if i in est and i not in hang]
         gid = max(mine, key=lambda i: math.hypot(est[i][0] - push[0], est[i][1] - push[1]))
         p0 = est[gid]
-        entry = corridor_entry(rows[kh], est, gid, gamma, kh + 1, off)
+        entry = corridor_entry(rows[hung.index], est, gid, gamma, hung, off)
         cu = math.atan2(push[1] - entry[1], push[0] - entry[0])
         cx, cy = math.cos(cu), math.sin(cu)
-        style = 1 if k == 0 else -1
+        style = side.style
         # abreast of the anchor, or a little off; at most beside the pusher
         # (the lane steps out of the corridor behind it)
         spots = [along(est[anchor]) + d for d in (0.0, 0.5 * off, -0.5 * off, off)]
@@ -230,5 +245,5 @@ def pick_gather(rows: Rows,
                     and gap_clear(smap, est, rows, style, c, q, g, gid)):
                 continue
             lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
-            return GatherPick(gid, k, style, lane, tgt)
+            return GatherPick(gid, side, style, lane, tgt)
     return None

@@ -8,9 +8,9 @@ from collections.abc import Sequence
 from robot_agent.controllers.formation import (
     Point,
     Rows,
+    Side,
     corridor_entry,
     frame,
-    row_sign,
 )
 from robot_agent.controllers.leader.lanes import lane_clear, robots_clear, route_lane
 from robot_agent.controllers.leader.state import RearPick
@@ -19,10 +19,10 @@ from robot_agent.params import Gains
 
 
 def pick_rear(rows: Rows, est: dict[str, Point],
-              k: int, push: Point, x: float, y: float, gamma: float,
+              side: Side, push: Point, x: float, y: float, gamma: float,
               smap: StaticMap | None, g: Gains, keep: frozenset[str] = frozenset()
               ) -> RearPick | None:
-    """A rear fill for side ``k`` (0: row 1): the other row's tail, its lane
+    """A rear fill for ``side``: the other row's tail, its lane
     and the point beside the pusher it lines up at; None if none fits.
 
     The row that flanks the pusher on side k ends ahead of it (after an
@@ -41,20 +41,19 @@ def pick_rear(rows: Rows, est: dict[str, Point],
     of the other row nearest behind the pusher crosses the corridor
     behind it. Only taken from a row longer than row k by two or more,
     and never its head."""
-    other = 1 - k
-    theirs = [i for i in rows[other] if i in est]
-    mine = [i for i in rows[k] if i in est]
+    theirs = [i for i in rows[side.other.index] if i in est]
+    mine = [i for i in rows[side.index] if i in est]
     if len(theirs) < 2 or len(theirs) - len(mine) < 2:
-        return fall_back(mine, est, k, push, x, y, gamma, smap, g, keep)
+        return fall_back(mine, est, side, push, x, y, gamma, smap, g, keep)
     if theirs[-1] not in keep:  # a radio bridge stays
         for ahead in _aheads(g):
-            pick = _tail_lane(rows, est, theirs, mine, k, push, ahead, x, y, gamma, smap, g)
+            pick = _tail_lane(rows, est, theirs, mine, side, push, ahead, x, y, gamma, smap, g)
             if pick is not None:
                 return pick
-    pick = _cross_behind(theirs, est, k, push, x, y, gamma, smap, g, keep)
+    pick = _cross_behind(theirs, est, side, push, x, y, gamma, smap, g, keep)
     if pick is not None:
         return pick
-    return fall_back(mine, est, k, push, x, y, gamma, smap, g, keep)
+    return fall_back(mine, est, side, push, x, y, gamma, smap, g, keep)
 
 
 def _aheads(g: Gains) -> tuple[float, ...]:
@@ -65,7 +64,7 @@ def _aheads(g: Gains) -> tuple[float, ...]:
 
 
 def _tail_lane(rows: Rows, est: dict[str, Point], theirs: Sequence[str], mine: Sequence[str],
-               k: int, push: Point, ahead: float, x: float, y: float, gamma: float,
+               side: Side, push: Point, ahead: float, x: float, y: float, gamma: float,
                smap: StaticMap | None, g: Gains) -> RearPick | None:
     """The other row's tail (the last of ``theirs``) to the point ``ahead``
     of the pusher on side k, by the first clear lane: round the back, up the
@@ -75,15 +74,15 @@ def _tail_lane(rows: Rows, est: dict[str, Point], theirs: Sequence[str], mine: S
     width = 2 * g.r + g.s_desired
     along, lateral, pt = frame(x, y, gamma)
     need = g.r + g.lane_clear
-    sk = row_sign(k + 1)
+    sk = side.sign
     p0 = est[gid]
     backs = [along(est[i]) for r in (theirs, mine) for i in r[-1:]]
     backs += [along(p0), along(push)]
     crossings = sorted({min(backs) - width, along(push) - width})
     ap = along(push)
-    style_behind = 1 if k == 0 else -1  # the formation on its left going to row 1's side
+    style_behind = side.style  # the formation on its left going to row 1's side
     body = 2 * g.r + 0.25 * g.eps
-    entry = corridor_entry(theirs, est, gid, gamma, 2 - k, off)
+    entry = corridor_entry(theirs, est, gid, gamma, side.other, off)
     cu = math.atan2(push[1] - entry[1], push[0] - entry[0])
     cx, cy = math.cos(cu), math.sin(cu)
     tgt = pt(ap + ahead, lateral(push) + sk * off)
@@ -110,7 +109,7 @@ def _tail_lane(rows: Rows, est: dict[str, Point], theirs: Sequence[str], mine: S
     # from ahead: the other row's own lane round the leader's front
     style = -style_behind
     front = [(p0[0] + a, p0[1] + b)
-             for a, b in route_lane(rows, est, gid, style, k + 1, x, y, gamma, None, g)]
+             for a, b in route_lane(rows, est, gid, style, side, x, y, gamma, None, g)]
     lat_out = sk * (off + width)
     pts = [p0, *front, pt(0.0, lat_out), pt(along(tgt) + width, lat_out),
            pt(along(tgt) + width, lateral(tgt))]
@@ -120,7 +119,7 @@ def _tail_lane(rows: Rows, est: dict[str, Point], theirs: Sequence[str], mine: S
     return None
 
 
-def _cross_behind(theirs: Sequence[str], est: dict[str, Point], k: int, push: Point,
+def _cross_behind(theirs: Sequence[str], est: dict[str, Point], side: Side, push: Point,
                   x: float, y: float, gamma: float, smap: StaticMap | None, g: Gains,
                   keep: frozenset[str]) -> RearPick | None:
     """No lane for the tail (an obstacle behind the formation and another
@@ -132,7 +131,7 @@ def _cross_behind(theirs: Sequence[str], est: dict[str, Point], k: int, push: Po
     along, lateral, pt = frame(x, y, gamma)
     need = g.r + g.lane_clear
     body = 2 * g.r + 0.25 * g.eps
-    sk = row_sign(k + 1)
+    sk = side.sign
     ap = along(push)
     behind = sorted((i for i in theirs[1:-1]
                      if along(est[i]) <= ap - width and i not in keep),
@@ -145,15 +144,15 @@ def _cross_behind(theirs: Sequence[str], est: dict[str, Point], k: int, push: Po
             if smap is None or (lane_clear(smap, [*pts, tgt], need, 0.5 * g.r)
                                 and robots_clear(est, gid, [*pts, tgt], body)):
                 lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
-                return RearPick(gid, 1 if k == 0 else -1, lane, tgt)
+                return RearPick(gid, side.style, lane, tgt)
     return None
 
 
-def fall_back(mine: Sequence[str], est: dict[str, Point], k: int, push: Point, x: float,
+def fall_back(mine: Sequence[str], est: dict[str, Point], side: Side, push: Point, x: float,
               y: float, gamma: float, smap: StaticMap | None, g: Gains,
               keep: frozenset[str] = frozenset()
               ) -> RearPick | None:
-    """A rear fill from row k itself: its rearmost guider standing ahead of
+    """A rear fill from ``side``'s row itself: its rearmost guider standing ahead of
     the pusher (never the head) walks back along the row's line to a point
     beside the pusher, coming in from ahead.
 
@@ -164,7 +163,7 @@ def fall_back(mine: Sequence[str], est: dict[str, Point], k: int, push: Point, x
     width = 2 * g.r + g.s_desired
     along, lateral, pt = frame(x, y, gamma)
     need = g.r + g.lane_clear
-    sk = row_sign(k + 1)
+    sk = side.sign
 
     ap = along(push)
     fall = [i for i in mine[1:] if along(est[i]) > ap + off + width and i not in keep]
@@ -179,5 +178,5 @@ def fall_back(mine: Sequence[str], est: dict[str, Point], k: int, push: Point, x
         pts = [p0, pt(along(tgt) + width, lateral(tgt))]
         if smap is None or lane_clear(smap, [*pts, tgt], need, 0.5 * g.r):
             lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
-            return RearPick(gid, -1 if k == 0 else 1, lane, tgt)
+            return RearPick(gid, side.other.style, lane, tgt)
     return None
