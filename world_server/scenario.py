@@ -27,6 +27,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NoReturn, cast
 
+from robot_agent.controllers import formation
+from robot_agent.controllers.formation import Side
 from robot_agent.interfaces import RobotParams
 
 FORMAT = 1
@@ -818,13 +820,13 @@ class _Builder:
 
 def head_offset(params: RobotParams) -> float:
     """Distance from the leader sideways to each row's head: 2 r + epsilon (eq. (8))."""
-    return 2 * params.radius + params.margin
+    return formation.head_offset(params.radius, params.margin)
 
 
 def row_spacing(params: RobotParams, spacing: float | None = None) -> float:
     """Centre spacing along a row at t = 0, m: ``spacing`` (``formation.spacing``)
     if given, else 2 r + epsilon, the head offset of eq. (8)."""
-    return head_offset(params) if spacing is None else spacing
+    return formation.row_spacing(params.radius, params.margin, spacing)
 
 
 def corridor_width(params: RobotParams) -> float:
@@ -832,7 +834,7 @@ def corridor_width(params: RobotParams) -> float:
 
     Set by the heads' offset of eq. (8), so ``formation.spacing`` does not change it.
     """
-    return 2 * head_offset(params) - 2 * params.radius
+    return formation.corridor_width(params.radius, params.margin)
 
 
 def pusher_offset(
@@ -840,16 +842,12 @@ def pusher_offset(
 ) -> float:
     """Distance from the leader back to the pusher along the axis, m: (n/2 - 1) s,
     with s = :func:`row_spacing` (``spacing`` or 2 r + epsilon)."""
-    return (guiders // 2 - 1) * row_spacing(params, spacing)
+    return formation.pusher_offset(guiders, params.radius, params.margin, spacing)
 
 
 def chain_offsets(radii: Sequence[float], r: float, eps: float) -> list[float]:
     """Distance behind the leader of each object's default centre (eq. (1) with eps / 2 gaps)."""
-    out: list[float] = []
-    for i, ri in enumerate(radii):
-        prev = out[-1] + radii[i - 1] if out else r
-        out.append(prev + ri + eps / 2)
-    return out
+    return formation.chain_offsets(radii, r, eps)
 
 
 def resolve_formation(
@@ -866,17 +864,14 @@ def resolve_formation(
     d = head_offset(params)
     s = row_spacing(params, spacing)
     h = heading
-    back = (-math.cos(h), -math.sin(h))
-    p1 = (leader[0] + d * math.cos(h - math.pi / 2), leader[1] + d * math.sin(h - math.pi / 2))
-    p2 = (leader[0] + d * math.cos(h + math.pi / 2), leader[1] + d * math.sin(h + math.pi / 2))
     m = guiders // 2
     rows: list[RobotSpec] = []
-    for row, head, first in ((1, p1, 1), (2, p2, m + 1)):
+    for side, first in ((Side.RIGHT, 1), (Side.LEFT, m + 1)):
+        head = formation.slot_map(leader[0], leader[1], h, side, d)
         for rank in range(m):
-            rows.append(RobotSpec(
-                id=f"G{first + rank}", role="guider", row=row, rank=rank,
-                x=head[0] + rank * s * back[0], y=head[1] + rank * s * back[1], theta=h,
-            ))
+            x, y = formation.rank_back(head, h, rank, s)
+            rows.append(RobotSpec(id=f"G{first + rank}", role="guider", row=int(side), rank=rank,
+                                  x=x, y=y, theta=h))
     tail1, tail2 = rows[m - 1], rows[-1]
     lead = RobotSpec("L", "leader", 0, 0, leader[0], leader[1], h)
     push = RobotSpec(

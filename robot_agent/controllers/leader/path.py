@@ -8,10 +8,7 @@ from dataclasses import replace
 
 from robot_agent.controllers import planner
 from robot_agent.controllers._common import clamp, wrap
-from robot_agent.controllers.formation import (
-    Point,
-    slot_map,
-)
+from robot_agent.controllers.formation import Point, chain_stop_offset, rank_back, slot_map
 from robot_agent.controllers.leader.state import LeaderState
 from robot_agent.interfaces import AgentConfig, Command
 from robot_agent.params import Gains
@@ -22,30 +19,33 @@ TURN_MAX = math.radians(25.0)
 LEAD_MAX = 6
 
 
-def plan(s: LeaderState, x: float, y: float, th: float, config: AgentConfig,
-         g: Gains) -> LeaderState:
-    smap = config.static_map
+def prepared(x: float, y: float, th: float, config: AgentConfig, g: Gains
+             ) -> list[tuple[str, float, float]]:
+    """The model's first estimate of where each guider stands: the prepared
+    formation of the paper's assumptions (heads at p_k^L of eq. (8), ranks
+    back at 2r + eps), from the leader's own pose."""
     off = 2 * g.r + g.eps
     est: list[tuple[str, float, float]] = []
-    spacing = off
     for m in config.team:
         if m.role != "guider":
             continue
-        hx, hy = slot_map(x, y, th, m.row, off)
-        est.append((m.id, hx - m.rank * spacing * math.cos(th),
-                    hy - m.rank * spacing * math.sin(th)))
+        ex, ey = rank_back(slot_map(x, y, th, m.row, off), th, m.rank, off)
+        est.append((m.id, ex, ey))
+    return est
+
+
+def plan(s: LeaderState, x: float, y: float, th: float, config: AgentConfig,
+         g: Gains) -> LeaderState:
+    """The first tick: the global path (the leader stops where the object
+    chain behind it is centred on the goal) and the prepared formation."""
+    smap = config.static_map
+    est = prepared(x, y, th, config, g)
     if smap is None:
         return replace(s, path=((x, y), (x + math.cos(th), y + math.sin(th))), gamma=th,
                        est=tuple(sorted(est)))
     big = max(g.r, g.object_max)
     # the leader stops where the chain of objects behind it is centred on the goal
-    offs = []
-    acc = g.r
-    for i, ro in enumerate(config.object_radii):
-        acc += (g.eps / 2 if i == 0 else g.eps / 2) + ro
-        offs.append(acc)
-        acc += ro
-    final_offset = sum(offs) / len(offs) if offs else 0.0
+    final_offset = chain_stop_offset(config.object_radii, g.r, g.eps)
     # an obstacle in a row's lane but beyond the pusher's side rays from the
     # path: run next to it, so that it walls the corridor where it is sensed.
     # A chain of three objects only bends towards one that takes half a
