@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from robot_agent.controllers import radio
 from robot_agent.interfaces import Message
 
@@ -41,3 +43,44 @@ def test_malformed_entries_are_skipped_and_numbers_are_made_ints() -> None:
 def test_entries_older_than_keep_ages_are_dropped() -> None:
     table = (("G1", 0, 1, 1, 4 * 3 - 1), ("G2", 0, 1, 1, 4 * 3))
     assert radio.merge_gossip(table, [], None, max_age=3) == (("G1", 0, 1, 1, 12),)
+
+
+def test_gossip_entries_are_typed_and_still_five_fields_on_the_wire() -> None:
+    out = radio.merge_gossip((), [Message("G2", {"kind": "gs", "t": [["P", 0, 3, 7, 2]]})],
+                             radio.Entry("G1", 1, 2, 5, 0), max_age=10)
+    assert all(type(e) is radio.Entry for e in out)
+    p = radio.entry(out, "P")
+    assert p is not None
+    assert (p.id, p.code, p.row, p.n, p.age) == ("P", 0, 3, 7, 3)
+    rep = radio.PusherReport.of(p)
+    assert rep.stopped and rep.right and rep.left and rep.wall_n == 7 and rep.age == 3
+    assert rep.entry() == p
+    assert radio.gossip_payload(out, 10)["t"] == [["G1", 1, 2, 5, 0], ["P", 0, 3, 7, 3]]
+
+
+def test_an_order_encodes_to_the_payload_and_decodes_back() -> None:
+    o = radio.Order("G3", 9, "fic", 2, -1, 0.1, 1.2, ((0.1234567, -0.3),), "P", True,
+                    (0.5, 0.25))
+    p = o.encode()
+    assert p == {"kind": "order", "to": "G3", "n": 9, "cmd": "fic", "row": 2, "style": -1,
+                 "gamma": 0.1, "phi": 1.2, "hop": 0, "ref": "P", "auto": True,
+                 "goal": [0.5, 0.25], "lane": [[0.1235, -0.3]]}
+    assert p == radio.order("G3", 9, "fic", 2, -1, 0.1, 1.2, [(0.1234567, -0.3)], "P", True,
+                            (0.5, 0.25))
+    back = radio.Order.decode(p)
+    assert back == replace(o, lane=((0.1235, -0.3),))
+    line = radio.Order.decode(radio.order("G3", 10, "line", 2, -1, 0.1, 1.2))
+    assert line is not None and line.cmd == "line" and line.lane == () and line.ref == "L"
+    assert radio.Order.decode(radio.wall_order(3, radio.FLANK_LEFT, 0.5)) is None
+    # an auto order needs a lane; a malformed lane point or goal is left out
+    bad = {**p, "lane": [[1.0], "x"], "goal": ["a", 1]}
+    d = radio.Order.decode(bad)
+    assert d is not None and d.lane == () and not d.auto and d.goal is None
+
+
+def test_a_wall_order_encodes_and_decodes() -> None:
+    w = radio.WallOrder(4, radio.FLANK_RIGHT, 0.123456)
+    assert w.encode() == radio.wall_order(4, radio.FLANK_RIGHT, 0.123456)
+    assert radio.WallOrder.decode(w.encode()) == radio.WallOrder(4, radio.FLANK_RIGHT, 0.1235)
+    assert radio.WallOrder.decode({**w.encode(), "run": "far"}) is None
+    assert radio.WallOrder.decode(radio.order("P", 1, "fic", 1, 1, 0.0, 0.0)) is None
