@@ -143,9 +143,11 @@ class Scenario:
     """Dotted-path overrides applied on top of ``text`` before validation
     (see :func:`apply_overrides`), in the order given; ``()`` if none."""
     formation_spacing: float | None = None
-    """``formation.spacing`` as given (centre spacing along a row at t = 0, m),
-    or ``None`` if the file leaves it to the default 2 r + epsilon; use
-    :meth:`row_spacing` for the value in effect."""
+    """``formation.spacing`` as given (centre spacing along a row at t = 0, m);
+    without it, the spacing the loader derived because the default 2 r +
+    epsilon leaves too little room for the objects (``_Builder.derive_spacing``),
+    or ``None`` when the default holds; use :meth:`row_spacing` for the value
+    in effect."""
 
     def robot_ids(self) -> tuple[str, ...]:
         return tuple(r.id for r in self.robots)
@@ -533,6 +535,8 @@ class _Builder:
                 f"must be > 2 r = {2 * params.radius:g} m (robot.radius = {params.radius:g} m), "
                 f"or neighbouring guiders of a row overlap; got {spacing:g}",
             )
+        if spacing is None:
+            spacing = self.derive_spacing(data, params, guiders)
         length = pusher_offset(guiders, params, spacing)
         if length > math.hypot(*size):
             self.fail(
@@ -732,6 +736,53 @@ class _Builder:
                         f"robots {a.id} and {b.id} overlap at t = 0 with {guiders} guiders; "
                         "use more guiders",
                     )
+
+    def derive_spacing(
+        self, data: Mapping[str, object], params: RobotParams, guiders: int
+    ) -> float | None:
+        """The row spacing the objects need when ``formation.spacing`` is absent
+        and the default 2 r + epsilon puts the pusher too close behind the
+        leader for the chain of objects placed by default (eq. (1)): the
+        shortest spacing, rounded up to the millimetre, that makes room for
+        them. ``None`` when the default holds (or the objects are malformed:
+        their own checks report that). Refuses a team that no spacing can
+        hold: one whose gaps at that spacing would let the smallest object
+        slip out of the row, or whose rows are one robot long."""
+        raw = data.get("objects")
+        if not isinstance(raw, list) or not raw or not all(isinstance(o, dict) for o in raw):
+            return None
+        radii = [o.get("radius") for o in raw]
+        if not all(type(v) in (int, float) and 0 < v < math.inf for v in radii):
+            return None
+        rad = [float(cast(float, v)) for v in radii]
+        defaults = [i for i, o in enumerate(raw) if "position" not in o]
+        if not defaults:
+            return None
+        r, eps = params.radius, params.margin
+        last = max(defaults)
+        need = chain_offsets(rad, r, eps)[last] + rad[last] + eps / 2 + r
+        if need <= pusher_offset(guiders, params, None):
+            return None
+        k = min(range(len(rad)), key=lambda j: rad[j])
+
+        def needed(n: int) -> float:
+            return math.ceil(need / (n // 2 - 1) * 1000.0 - 1e-6) / 1000.0
+
+        if guiders // 2 < 2 or needed(guiders) - 2 * r >= 2 * rad[k]:
+            n = max(guiders + 2, 4)
+            while needed(n) - 2 * r >= 2 * rad[k]:
+                n += 2
+            why = ("rows of one robot put the pusher beside the leader" if guiders // 2 < 2
+                   else f"the spacing would be {needed(guiders):g} m, whose gaps "
+                        f"({needed(guiders) - 2 * r:.3f} m) the smallest object (O{k + 1}, "
+                        f"{2 * rad[k]:g} m wide) slips through")
+            self.fail(
+                "formation.guiders",
+                f"no row spacing holds the objects with {guiders} guiders: the chain "
+                f"O1..O{last + 1} of eq. (1) and the pusher need {need:.3f} m behind the "
+                f"leader, and {why}; use at least {n} guiders",
+            )
+        return needed(guiders)
 
     def place_objects(
         self,

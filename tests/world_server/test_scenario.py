@@ -15,6 +15,7 @@ from world_server.scenario import (
     ScenarioError,
     apply_overrides,
     box_vertices,
+    builtin_dir,
     builtin_names,
     circle_hits_polygon,
     load_scenario,
@@ -445,8 +446,10 @@ BAD_CASES = [
      "corridor"),
     ("object-too-small", BASE.replace("radius = 0.14", "radius = 0.02"), "objects[0].radius",
      "slips through"),
-    ("objects-do-not-fit", BASE.replace("guiders = 14", "guiders = 6"), "formation.guiders",
-     "at least 10 guiders"),
+    # without formation.spacing the loader derives one (test_a_missing_spacing_is_derived...);
+    # with 4 guiders no spacing holds: its gaps would let the objects out
+    ("objects-do-not-fit", BASE.replace("guiders = 14", "guiders = 4"), "formation.guiders",
+     "no row spacing holds the objects with 4 guiders"),
     ("no-objects", BASE.split("[[objects]]")[0], "objects", "at least one"),
     ("object-outside-arena", BASE + "[[objects]]\nradius = 0.1\nposition = [0.05, 1.0]\n",
      "objects[2].position", "arena"),
@@ -513,3 +516,30 @@ def test_circle_vs_polygon_is_exact() -> None:
     assert not circle_hits_polygon((1.1, 0.5), 0.1, square)  # touching only
     assert not circle_hits_polygon((1.08, 1.08), 0.1, square)  # near the corner, outside
     assert circle_hits_polygon((1.07, 1.07), 0.1, square)
+
+
+def test_a_missing_spacing_is_derived_from_what_the_objects_need() -> None:
+    # 6 guiders at the paper's scale: 2 r + eps = 0.25 m leaves the pusher
+    # 0.5 m behind the leader, the chain needs 0.795 m: 0.398 m a rank
+    s = load_scenario_text(BASE.replace("guiders = 14", "guiders = 6"), source="six")
+    assert s.formation_spacing == 0.398 and s.row_spacing() == 0.398
+    gap = s.row_spacing() - 2 * s.robot.radius
+    assert gap < 2 * min(o.radius for o in s.objects)
+    # the paper's e-puck team (6 guiders) without the built-in's 10 cm
+    text = (builtin_dir() / "paper-epuck-experiment.toml").read_text()
+    text = "\n".join(ln for ln in text.splitlines() if not ln.startswith("spacing")) + "\n"
+    e = load_scenario_text(text, source="epuck")
+    assert e.formation_spacing == 0.098
+    assert e.row_spacing() - 2 * e.robot.radius < 2 * min(o.radius for o in e.objects)
+    # the default holds: nothing derived
+    assert load_scenario_text(BASE, source="base").formation_spacing is None
+
+
+def test_a_team_no_spacing_can_hold_is_refused_saying_why() -> None:
+    with pytest.raises(ScenarioError) as info:
+        load_scenario_text(BASE.replace("guiders = 14", "guiders = 2"), source="two")
+    assert info.value.field == "formation.guiders"
+    assert "rows of one robot" in info.value.problem and "at least 6 guiders" in info.value.problem
+    with pytest.raises(ScenarioError) as info:
+        load_scenario_text(BASE.replace("guiders = 14", "guiders = 4"), source="four")
+    assert "slips through" in info.value.problem and "at least 6 guiders" in info.value.problem
