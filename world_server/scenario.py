@@ -28,6 +28,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NoReturn, cast
 
+from robot_agent.controllers import formation
+from robot_agent.controllers.formation import Side
 from robot_agent.interfaces import RobotParams
 
 FORMAT = 1
@@ -142,9 +144,11 @@ class Scenario:
     """Dotted-path overrides applied on top of ``text`` before validation
     (see :func:`apply_overrides`), in the order given; ``()`` if none."""
     formation_spacing: float | None = None
-    """``formation.spacing`` as given (centre spacing along a row at t = 0, m),
-    or ``None`` if the file leaves it to the default 2 r + epsilon; use
-    :meth:`row_spacing` for the value in effect."""
+    """``formation.spacing`` as given (centre spacing along a row at t = 0, m);
+    without it, the spacing the loader derived because the default 2 r +
+    epsilon leaves too little room for the objects (``_Builder.derive_spacing``),
+    or ``None`` when the default holds; use :meth:`row_spacing` for the value
+    in effect."""
     warnings: tuple[str, ...] = ()
     """Values that load but look like a mistake (a heading over 2 pi rad, likely
     degrees), one line each, ``<source>: <field>: <why>``; the CLI prints them."""
@@ -610,6 +614,8 @@ class _Builder:
                 f"must be > 2 r = {2 * params.radius:g} m (robot.radius = {params.radius:g} m), "
                 f"or neighbouring guiders of a row overlap; got {spacing:g}",
             )
+        if spacing is None:
+            spacing = self.derive_spacing(data, params, guiders)
         length = pusher_offset(guiders, params, spacing)
         if length > math.hypot(*size):
             self.fail(
@@ -830,6 +836,53 @@ class _Builder:
                         "use more guiders",
                     )
 
+    def derive_spacing(
+        self, data: Mapping[str, object], params: RobotParams, guiders: int
+    ) -> float | None:
+        """The row spacing the objects need when ``formation.spacing`` is absent
+        and the default 2 r + epsilon puts the pusher too close behind the
+        leader for the chain of objects placed by default (eq. (1)): the
+        shortest spacing, rounded up to the millimetre, that makes room for
+        them. ``None`` when the default holds (or the objects are malformed:
+        their own checks report that). Refuses a team that no spacing can
+        hold: one whose gaps at that spacing would let the smallest object
+        slip out of the row, or whose rows are one robot long."""
+        raw = data.get("objects")
+        if not isinstance(raw, list) or not raw or not all(isinstance(o, dict) for o in raw):
+            return None
+        radii = [o.get("radius") for o in raw]
+        if not all(type(v) in (int, float) and 0 < v < math.inf for v in radii):
+            return None
+        rad = [float(cast(float, v)) for v in radii]
+        defaults = [i for i, o in enumerate(raw) if "position" not in o]
+        if not defaults:
+            return None
+        r, eps = params.radius, params.margin
+        last = max(defaults)
+        need = chain_offsets(rad, r, eps)[last] + rad[last] + eps / 2 + r
+        if need <= pusher_offset(guiders, params, None):
+            return None
+        k = min(range(len(rad)), key=lambda j: rad[j])
+
+        def needed(n: int) -> float:
+            return math.ceil(need / (n // 2 - 1) * 1000.0 - 1e-6) / 1000.0
+
+        if guiders // 2 < 2 or needed(guiders) - 2 * r >= 2 * rad[k]:
+            n = max(guiders + 2, 4)
+            while needed(n) - 2 * r >= 2 * rad[k]:
+                n += 2
+            why = ("rows of one robot put the pusher beside the leader" if guiders // 2 < 2
+                   else f"the spacing would be {needed(guiders):g} m, whose gaps "
+                        f"({needed(guiders) - 2 * r:.3f} m) the smallest object (O{k + 1}, "
+                        f"{2 * rad[k]:g} m wide) slips through")
+            self.fail(
+                "formation.guiders",
+                f"no row spacing holds the objects with {guiders} guiders: the chain "
+                f"O1..O{last + 1} of eq. (1) and the pusher need {need:.3f} m behind the "
+                f"leader, and {why}; use at least {n} guiders",
+            )
+        return needed(guiders)
+
     def place_objects(
         self,
         objects_in: list[tuple[float, tuple[float, float] | None, float]],
@@ -917,13 +970,13 @@ class _Builder:
 
 def head_offset(params: RobotParams) -> float:
     """Distance from the leader sideways to each row's head: 2 r + epsilon (eq. (8))."""
-    return 2 * params.radius + params.margin
+    return formation.head_offset(params.radius, params.margin)
 
 
 def row_spacing(params: RobotParams, spacing: float | None = None) -> float:
     """Centre spacing along a row at t = 0, m: ``spacing`` (``formation.spacing``)
     if given, else 2 r + epsilon, the head offset of eq. (8)."""
-    return head_offset(params) if spacing is None else spacing
+    return formation.row_spacing(params.radius, params.margin, spacing)
 
 
 def corridor_width(params: RobotParams) -> float:
@@ -931,7 +984,7 @@ def corridor_width(params: RobotParams) -> float:
 
     Set by the heads' offset of eq. (8), so ``formation.spacing`` does not change it.
     """
-    return 2 * head_offset(params) - 2 * params.radius
+    return formation.corridor_width(params.radius, params.margin)
 
 
 def pusher_offset(
@@ -939,16 +992,12 @@ def pusher_offset(
 ) -> float:
     """Distance from the leader back to the pusher along the axis, m: (n/2 - 1) s,
     with s = :func:`row_spacing` (``spacing`` or 2 r + epsilon)."""
-    return (guiders // 2 - 1) * row_spacing(params, spacing)
+    return formation.pusher_offset(guiders, params.radius, params.margin, spacing)
 
 
 def chain_offsets(radii: Sequence[float], r: float, eps: float) -> list[float]:
     """Distance behind the leader of each object's default centre (eq. (1) with eps / 2 gaps)."""
-    out: list[float] = []
-    for i, ri in enumerate(radii):
-        prev = out[-1] + radii[i - 1] if out else r
-        out.append(prev + ri + eps / 2)
-    return out
+    return formation.chain_offsets(radii, r, eps)
 
 
 def resolve_formation(
@@ -965,17 +1014,14 @@ def resolve_formation(
     d = head_offset(params)
     s = row_spacing(params, spacing)
     h = heading
-    back = (-math.cos(h), -math.sin(h))
-    p1 = (leader[0] + d * math.cos(h - math.pi / 2), leader[1] + d * math.sin(h - math.pi / 2))
-    p2 = (leader[0] + d * math.cos(h + math.pi / 2), leader[1] + d * math.sin(h + math.pi / 2))
     m = guiders // 2
     rows: list[RobotSpec] = []
-    for row, head, first in ((1, p1, 1), (2, p2, m + 1)):
+    for side, first in ((Side.RIGHT, 1), (Side.LEFT, m + 1)):
+        head = formation.slot_map(leader[0], leader[1], h, side, d)
         for rank in range(m):
-            rows.append(RobotSpec(
-                id=f"G{first + rank}", role="guider", row=row, rank=rank,
-                x=head[0] + rank * s * back[0], y=head[1] + rank * s * back[1], theta=h,
-            ))
+            x, y = formation.rank_back(head, h, rank, s)
+            rows.append(RobotSpec(id=f"G{first + rank}", role="guider", row=int(side), rank=rank,
+                                  x=x, y=y, theta=h))
     tail1, tail2 = rows[m - 1], rows[-1]
     lead = RobotSpec("L", "leader", 0, 0, leader[0], leader[1], h)
     push = RobotSpec(

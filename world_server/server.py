@@ -10,7 +10,7 @@ import zenoh
 
 from robot_agent import keys
 from world_server.agentconfig import agent_configs
-from world_server.loop import DropCounter, LoopOptions, Simulation
+from world_server.loop import DropCounter, LoopOptions, Simulation, step_report
 from world_server.scenario import Scenario
 from world_server.sink import TickFrame
 from world_server.zenoh_world import ZenohLink
@@ -95,6 +95,8 @@ def serve(
         except BaseException:
             link.announce_end(False, "crashed")
             raise
+        # the agents' own step timing, asked before the end lets them go
+        summary.update(step_report(scenario, link.step_stats()))
         link.announce_end(summary["success"], summary["reason"])
         if event_pub is not None:
             from world_server import monitor as mon
