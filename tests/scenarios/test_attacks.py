@@ -4,10 +4,11 @@ Without ``--secure`` the first test documents what any client on the network
 can do: read every robot's sense stream (and the leader's config, until the
 leader holds its id), steer G3 with forged acts, kill G5. A far-future forged
 sense packet no longer stalls the run (the agent refuses a jump no silence
-paid for). With ``--secure`` the router refuses all of it: a client without
-a certificate of the run's CA cannot connect, and one holding robot G3's credentials receives nothing of
-G4's and reaches no one with what it publishes on G4's, L's or G5's keys; the
-router's trace log names each denial, and the run's trajectory is a clean run's.
+paid for). With ``--secure`` the router refuses all of it: a client without a
+certificate of the run's CA cannot connect, and one holding robot G3's
+credentials receives nothing of G4's and reaches no one with what it publishes
+on G4's, L's or G5's keys; the router's trace log names each denial, and the
+run's trajectory is a clean run's.
 """
 
 from __future__ import annotations
