@@ -180,7 +180,7 @@ def _serve(session: zenoh.Session, gw: Gateway, stop: threading.Event,
     def on_stats(query: zenoh.Query) -> None:
         with lock:
             body = json.dumps(gw.stats_dict())
-        query.reply(query.key_expr, body)
+        query.reply(keys.stats_key(run, rid), body)  # its own key, as a wildcard query wants
 
     pub = session.declare_publisher(keys.radio_key(run, rid), express=True)
     entities: list[Any] = [

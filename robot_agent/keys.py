@@ -71,6 +71,10 @@ def stats_key(run: str, robot_id: str) -> str:
     return f"{robot_prefix(run, robot_id)}/stats"
 
 
+def all_stats(run: str) -> str:
+    return f"{run_prefix(run)}/robot/*/stats"
+
+
 def tracker_key(run: str, robot_id: str) -> str:
     """Tracking system to gateways: one robot's pose (``robot_agent.hardware.tracker``).
 

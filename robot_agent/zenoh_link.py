@@ -215,7 +215,8 @@ class ZenohAgent:
     def _on_stats(self, query: zenoh.Query) -> None:
         with self._lock:
             body = json.dumps(self.runtime.stats_dict())
-        query.reply(query.key_expr, body)
+        # its own key: the world asks every robot at once on a wildcard
+        query.reply(keys.stats_key(self.runtime.config.run, self.runtime.config.robot_id), body)
 
     def spin(self, parent: int | None = None) -> None:
         """Run the watchdog until :meth:`stop` is called (from a signal handler),

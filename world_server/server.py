@@ -95,8 +95,10 @@ def serve(
         except BaseException:
             link.announce_end(False, "crashed")
             raise
-        # the agents' own step timing, asked before the end lets them go
-        summary.update(step_report(scenario, link.step_stats()))
+        # the agents' own step timing, asked before the end lets them go; not
+        # after a signal: the user is waiting, and a stuck agent never answers
+        if summary["reason"] != "interrupted":
+            summary.update(step_report(scenario, link.step_stats()))
         link.announce_end(summary["success"], summary["reason"])
         if event_pub is not None:
             from world_server import monitor as mon

@@ -191,20 +191,17 @@ class ZenohLink:
 
     def step_stats(self, timeout: float = 2.0) -> dict[str, dict[str, Any]]:
         """Each live agent's runtime stats (its ``stats`` queryable,
-        :meth:`AgentRuntime.stats_dict`), by robot id; a robot that does not
-        answer within ``timeout`` s (killed, gone) is left out."""
+        :meth:`AgentRuntime.stats_dict`), by robot id, from one query to all of
+        them: at most ``timeout`` s in all; a robot that does not answer by then
+        (killed, gone, stuck in its step) is left out."""
         out: dict[str, dict[str, Any]] = {}
-        for i, rid in enumerate(self.ids):
-            if i in self._killed:
-                continue
-            try:
-                replies = self.session.get(keys.stats_key(self.run, rid),
-                                           timeout=timeout)
-                for r in replies:
-                    if r.ok is not None:
-                        out[rid] = json.loads(r.ok.payload.to_string())
-            except Exception as exc:  # a stats query must never fail a finished run
-                log.warning("%s: no step stats (%s)", rid, exc)
+        try:
+            for r in self.session.get(keys.all_stats(self.run), timeout=timeout):
+                rid = keys.robot_id_of(str(r.ok.key_expr)) if r.ok is not None else None
+                if r.ok is not None and rid in self.ids:
+                    out[rid] = json.loads(r.ok.payload.to_string())
+        except Exception as exc:  # a stats query must never fail a finished run
+            log.warning("no step stats (%s)", exc)
         return out
 
     def close(self) -> None:

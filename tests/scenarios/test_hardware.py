@@ -77,6 +77,7 @@ def wait_alive(tmp_path: Path, robot: str) -> None:
              f"{robot}'s controller to step")
 
 
+@pytest.mark.slow  # minutes of real-time processes: `pytest -m slow`
 def test_an_emulator_killed_stops_its_gateway_and_the_run_goes_on(tmp_path: Path) -> None:
     launcher = launch(tmp_path, 10.0)
     try:
@@ -96,6 +97,7 @@ def test_an_emulator_killed_stops_its_gateway_and_the_run_goes_on(tmp_path: Path
     assert "robot link lost" in log and "robot stopped" in log
 
 
+@pytest.mark.slow  # minutes of real-time processes: `pytest -m slow`
 def test_the_world_killed_its_gateways_stop_their_robots_and_exit(tmp_path: Path) -> None:
     launcher = launch(tmp_path, 60.0)
     try:

@@ -22,7 +22,8 @@ LAYOUTS = Path(__file__).parent / "layouts"
 #: runs next to, as in alternating-three-objects; slanted polygons).
 SLOW = {"alternating-three", "alternating-three-small", "alternating-mirror",
         "alternating-wide", "alternating-shift", "alternating-goal", "alternating",
-        "three-objects-hug", "slanted-bar", "alternating-medium", "alternating-small"}
+        "three-objects-hug", "slanted-bar", "alternating-medium", "alternating-small",
+        "triangle", "slanted-tip", "turn"}
 
 #: Each layout and its transport time (simulated s, the README's table),
 #: the weight :func:`tests.scenarios._pool.prefetch` orders the runs by.

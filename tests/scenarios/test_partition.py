@@ -48,6 +48,7 @@ for line in sys.stdin:
 """
 
 
+@pytest.mark.slow  # minutes of real-time processes: `pytest -m slow`
 @pytest.mark.skipif(not can_make_netns(), reason="needs root and ip netns")
 def test_a_3_s_cut_stops_the_robots_and_they_are_heard_again(tmp_path: Path) -> None:
     # A 0.2 s period: realtime on a loaded 2-core test machine still gives every

@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 import msgpack
+import pytest
 
 from robot_agent import keys
 from tests.support.procs import REPO, TEST_CONTROLLERS, env, free_port, open_client, wait_for
@@ -30,6 +31,7 @@ def start_router(port: int, log: Path) -> subprocess.Popen[bytes]:
                                  f"tcp/127.0.0.1:{port}"], stderr=f, cwd=REPO, env=env())
 
 
+@pytest.mark.slow  # minutes of real-time processes: `pytest -m slow`
 def test_a_router_restart_ends_or_continues_the_run_never_hangs(tmp_path: Path) -> None:
     run, port = "router-restart", free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
