@@ -48,6 +48,7 @@ from robot_agent.zenoh_link import (
     install_stop_signals,
     make_config,
     open_session,
+    stop_or_orphaned,
 )
 
 log = logging.getLogger("robot_agent")
@@ -117,8 +118,7 @@ def gateway_main(args: argparse.Namespace) -> int:
         return 2
     parent = args.exit_with_parent
 
-    def give_up() -> bool:
-        return stop.is_set() or (parent is not None and os.getppid() != parent)
+    give_up = stop_or_orphaned(stop, parent)
 
     try:
         session = open_session(conf, args.config_timeout, give_up)

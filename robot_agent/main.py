@@ -100,6 +100,7 @@ def main(argv: list[str] | None = None) -> int:
         install_stop_signals,
         make_config,
         open_session,
+        stop_or_orphaned,
     )
 
     stop = install_stop_signals()
@@ -114,8 +115,7 @@ def main(argv: list[str] | None = None) -> int:
     # already see init if the launcher died while this interpreter started.
     parent = args.exit_with_parent
 
-    def give_up() -> bool:
-        return stop.is_set() or (parent is not None and os.getppid() != parent)
+    give_up = stop_or_orphaned(stop, parent)
 
     # A robot may boot before its world server (or gateway): keep trying, unless
     # told to stop or the launcher that started it is gone.

@@ -98,6 +98,12 @@ def init_zenoh_log() -> None:
     zenoh.init_log_from_env_or("error")
 
 
+def stop_or_orphaned(stop: threading.Event, parent: int | None) -> Callable[[], bool]:
+    """The ``give_up`` of :func:`open_session` and :func:`fetch_config` for a
+    process: a stop signal came, or the launcher ``parent`` (a PID) is gone."""
+    return lambda: stop.is_set() or (parent is not None and os.getppid() != parent)
+
+
 def open_session(conf: zenoh.Config, timeout: float,
                  give_up: Callable[[], bool] = lambda: False) -> zenoh.Session:
     """Open a session, retrying while no router answers, for up to ``timeout``

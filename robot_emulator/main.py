@@ -37,6 +37,7 @@ from robot_agent.zenoh_link import (
     install_stop_signals,
     make_config,
     open_session,
+    stop_or_orphaned,
 )
 from robot_emulator.body import EmulatedBody
 
@@ -99,8 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     stop = install_stop_signals()
     parent = args.exit_with_parent
 
-    def give_up() -> bool:
-        return stop.is_set() or (parent is not None and os.getppid() != parent)
+    give_up = stop_or_orphaned(stop, parent)
 
     try:
         session = open_session(conf, args.config_timeout, give_up)
