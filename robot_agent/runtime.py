@@ -64,6 +64,9 @@ class RuntimeStats:
     overruns: int = 0
     watchdog_trips: int = 0
     worst_step_s: float = 0.0
+    """Wall-clock: includes whatever else the computer ran meanwhile."""
+    worst_step_cpu_s: float = 0.0
+    """The step's own CPU time (its thread's): what it costs, however busy the computer."""
 
 
 class AgentRuntime:
@@ -113,6 +116,7 @@ class AgentRuntime:
         start = self.clock.now()
         if not self._accept_tick(percept.tick, start):
             return None
+        cpu = time.thread_time()
         try:
             state, cmd, outbox = self.controller.step(self.state, percept, self.config)
         except Exception:
@@ -122,6 +126,7 @@ class AgentRuntime:
             self.last_tick = percept.tick
             return encode_act(ActPacket(self.config.robot_id, percept.tick, 0.0, 0.0, (), "error"))
         elapsed = self.clock.now() - start
+        cpu = time.thread_time() - cpu
         self.state = state
         self.last_tick = percept.tick
         self._last_sense_at = start
@@ -130,6 +135,8 @@ class AgentRuntime:
         st.steps += 1
         if elapsed > st.worst_step_s:
             st.worst_step_s = elapsed
+        if cpu > st.worst_step_cpu_s:
+            st.worst_step_cpu_s = cpu
         if elapsed > self.config.dt:
             st.overruns += 1
             if self.deadline and (st.overruns == 1 or st.overruns % 100 == 0):
@@ -197,6 +204,7 @@ class AgentRuntime:
             "overruns": self.stats.overruns,
             "watchdog_trips": self.stats.watchdog_trips,
             "worst_step_ms": self.stats.worst_step_s * 1e3,
+            "worst_step_cpu_ms": self.stats.worst_step_cpu_s * 1e3,
             "drops": dict(self.drops),
         }
 

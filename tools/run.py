@@ -411,9 +411,9 @@ def print_summary(summary: dict[str, Any], as_json: bool) -> None:
         f"{d['malformed']} malformed, {d['stale']} stale, {d['timeouts']} timeouts"
     )
     print(f"  trajectory_sha256: {summary['trajectory_sha256']}")
-    worst = summary.get("worst_step_ms")
+    worst, cpu = summary.get("worst_step_ms"), summary.get("worst_step_cpu_ms") or {}
     if worst:
-        steps = ", ".join(f"{role} {'-' if ms is None else f'{ms:.1f}'}"
+        steps = ", ".join(f"{role} {_ms(ms)} ({_ms(cpu.get(role))} CPU)"
                           for role, ms in worst.items())
         print(f"  worst controller step (ms): {steps}; overruns: {summary.get('overruns', 0)}")
     from swarm_tools.hardware import print_links
@@ -423,6 +423,10 @@ def print_summary(summary: dict[str, Any], as_json: bool) -> None:
         print(f"  record: {summary['record']}")
     if summary.get("plot"):
         print(f"  plot: {summary['plot']}")
+
+
+def _ms(ms: float | None) -> str:
+    return "-" if ms is None else f"{ms:.1f}"
 
 
 def live_url(port: int) -> str:

@@ -376,22 +376,28 @@ def _finite(x: float) -> float | None:
 def step_report(scenario: Scenario, stats: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
     """The summary's controller timing: ``worst_step_ms`` per role (the
     slowest single controller step of any robot of that role, wall-clock ms,
-    ``None`` for a role no robot reported), and ``overruns``, the steps that
-    took longer than the period ``dt`` (every robot, and per role), from the
-    runtimes' own counts (:class:`robot_agent.runtime.RuntimeStats`). Wall
-    time only: it has no part in the trajectory."""
+    ``None`` for a role no robot reported), ``worst_step_cpu_ms`` likewise in
+    the step's own CPU time (what it costs however busy the computer is), and
+    ``overruns``, the steps that took longer than the period ``dt`` (every
+    robot, and per role), from the runtimes' own counts
+    (:class:`robot_agent.runtime.RuntimeStats`). Timing only: it has no part
+    in the trajectory."""
     roles = {r.id: r.role for r in scenario.robots}
-    worst: dict[str, float | None] = {role: None for role in ("leader", "pusher", "guider")}
-    over: dict[str, int] = {role: 0 for role in worst}
+    names = ("leader", "pusher", "guider")
+    worst: dict[str, dict[str, float | None]] = {
+        key: {role: None for role in names} for key in ("worst_step_ms", "worst_step_cpu_ms")}
+    over: dict[str, int] = {role: 0 for role in names}
     for rid, st in sorted(stats.items()):
         role = roles.get(rid)
         if role is None:
             continue
-        ms = float(st.get("worst_step_ms", 0.0))
-        prev = worst.get(role)
-        worst[role] = ms if prev is None else max(prev, ms)
+        for key, by_role in worst.items():
+            ms = float(st.get(key, 0.0))
+            prev = by_role.get(role)
+            by_role[role] = ms if prev is None else max(prev, ms)
         over[role] = over.get(role, 0) + int(st.get("overruns", 0))
-    return {"worst_step_ms": {k: None if v is None else round(v, 3) for k, v in worst.items()},
+    return {**{key: {k: None if v is None else round(v, 3) for k, v in by_role.items()}
+               for key, by_role in worst.items()},
             "overruns": sum(over.values()), "overruns_by_role": over,
             "step_stats_robots": len([r for r in stats if r in roles])}
 

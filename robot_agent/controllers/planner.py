@@ -35,6 +35,7 @@ from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
+from scipy import ndimage
 
 from robot_agent.interfaces import StaticMap
 
@@ -455,23 +456,17 @@ def _hypot_table(n: int) -> npt.NDArray[np.float64]:
 
 def _reaches(ok: npt.NDArray[np.bool_], s: tuple[int, int], t: tuple[int, int]) -> bool:
     """Whether cell ``t`` can be reached from ``s`` by steps to any of the
-    eight neighbours through cells ``ok`` is True at (``ok`` has a False border;
-    ``s`` itself need not be ok): grown a ring of cells at a time."""
-    seen = np.zeros_like(ok)
-    seen[s] = True
-    grow = np.empty_like(ok)
-    while not seen[t]:
-        grow[...] = seen
-        grow[1:, :] |= seen[:-1, :]
-        grow[:-1, :] |= seen[1:, :]
-        grow[:, 1:] |= grow[:, :-1].copy()
-        grow[:, :-1] |= grow[:, 1:].copy()
-        grow &= ok
-        grow[s] = True
-        if np.array_equal(grow, seen):
-            return False
-        seen, grow = grow, seen
-    return True
+    eight neighbours through cells ``ok`` is True at (``s`` itself need not
+    be ok): one labelling of ``ok``'s 8-connected components."""
+    if not ok[t]:
+        return False
+    cells = ok.copy()
+    cells[s] = True
+    labels, _ = ndimage.label(cells, structure=_EIGHT)
+    return bool(labels[s] == labels[t])
+
+
+_EIGHT = np.ones((3, 3), dtype=bool)
 
 
 def _grid_room(smap: StaticMap, discs: tuple[tuple[float, float, float], ...], need: float,

@@ -16,7 +16,7 @@ from robot_agent.controllers.leader.lanes import gap_clear, lane_clear, robots_c
 from robot_agent.controllers.leader.radio_graph import RadioGraph, hanging
 from robot_agent.controllers.leader.tactics.alternating import pick_ahead, pick_creep, pick_gather
 from robot_agent.controllers.leader.tactics.rear import pick_rear
-from robot_agent.controllers.leader.tactics.shift import candidates, pick_slot
+from robot_agent.controllers.leader.tactics.shift import candidates, grid_pick, pick_slot
 from robot_agent.interfaces import (
     AgentConfig,
     Message,
@@ -541,6 +541,47 @@ def test_stranded_guider_runs_up_the_corridor_behind_the_pusher_when_a_box_close
     assert route_lane(rows, est, "G6", +1, 1, 5.9, 1.0, 0.0, None, g, True) == ()
 
 
+def test_a_slot_s_search_spreads_over_ticks_within_the_budget_and_picks_as_in_one(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # The corridor layout above: the pick comes after the way round the back
+    # failed. With a budget of a few lanes a tick, the search goes on next
+    # tick where it stopped, never checks more lanes in a tick than the
+    # budget allows, and ends with the pick one unlimited search makes.
+    from robot_agent.controllers.leader.tactics import shift
+    from robot_agent.params import gains as _gains
+
+    back_box = ((2.6, 0.15), (3.4, 0.15), (3.4, 0.75), (2.6, 0.75))
+    front_box = ((4.9, 1.25), (5.7, 1.25), (5.7, 1.85), (4.9, 1.85))
+    smap = StaticMap(size=(7.0, 2.0), obstacles=(back_box, front_box), goal=(6.3, 1.0),
+                     goal_radius=0.4)
+    g = _gains(config(smap))
+    rows = (("G1", "G2"), ("G4", "G5", "G6"))
+    est = {"G1": (5.6, 0.75), "G2": (5.35, 0.75),
+           "G4": (4.75, 1.25), "G5": (4.5, 1.25), "G6": (2.3, 1.25)}
+    push = (5.1, 1.0)
+    args = (rows, est, 1, 5.9, 1.0, 0.0, smap, g, set(), None, push, None, frozenset())
+    whole = shift.pick_slot(*args)
+    assert whole is not None
+    checked: list[int] = []
+    real = shift.route_lane
+    monkeypatch.setattr(shift, "route_lane", lambda *a: checked.append(1) or real(*a))
+    ticks, start, pick = 0, 0, None
+    per_tick = shift.CANDIDATES_COST + 1
+    while pick is None and start is not None:
+        checked.clear()
+        pick, resume = shift.scan_slot(*args, shift.Budget(per_tick), start)
+        assert len(checked) <= per_tick - shift.CANDIDATES_COST
+        ticks += 1
+        if pick is None:
+            assert resume is not None and resume > start or ticks == 1 and resume == 0
+            start = resume
+    assert pick == whole
+    assert ticks > 1  # it did not fit one tick
+    # out of budget before the candidates: nothing checked, the same option next tick
+    checked.clear()
+    assert shift.scan_slot(*args, shift.Budget(1), 3) == (None, 3) and not checked
+
+
 def _close_boxes() -> StaticMap:
     """Boxes on alternating sides, close together: the first just behind the
     pusher on the right, the second ahead on the left, 0.3 m from the walls."""
@@ -922,7 +963,9 @@ def test_a_lane_is_routed_round_the_guiders_when_no_fixed_route_reaches_the_slot
     push, x, y, gamma = (4.77, 1.16), 5.51, 1.02, -0.217
     keep = frozenset({"G3", "G4", "G5", "G6", "G8", "G11", "G12", "G13", "G14"})  # its links
     assert pick_slot(rows, est, 1, x, y, gamma, smap, g, set(), None, push, None, keep) is None
-    pick = pick_slot(rows, est, 1, x, y, gamma, smap, g, set(), None, push, None, keep, True)
+    pick, index = None, 0
+    while pick is None and index is not None:  # one candidate a tick
+        pick, index = grid_pick(rows, est, 1, x, y, gamma, smap, g, push, keep, index)
     assert pick is not None
     gid, style, lane = pick
     assert gid not in keep and style == +1
@@ -980,7 +1023,12 @@ def test_the_pusher_s_only_flank_is_no_stand_in_for_a_stranded_tail() -> None:
     assert "G9" in [i for i, _ in candidates(rows, est, 2, x, y, 0.0, smap, g, set())]
     # the stranded guiders have no lane: nobody is sent
     assert pick_slot(rows, est, 2, x, y, 0.0, smap, g, set(), None, push, None,
-                   frozenset({"G6"}), True) is None
+                     frozenset({"G6"})) is None
+    index: int | None = 0
+    while index is not None:
+        pick, index = grid_pick(rows, est, 2, x, y, 0.0, smap, g, push, frozenset({"G6"}),
+                                index)
+        assert pick is None
     # with another guider of the row by the pusher, G9 is not alone there
     est2 = {**est, "G6": (5.62, 1.25)}
     assert sole_flank(rows[1], est2, push, x, y, 0.0, 2, smap, g) is None
@@ -1012,8 +1060,7 @@ def test_a_stranded_row_s_guider_beside_the_objects_is_not_sent_to_the_head() ->
     push, x, y = (4.92, 1.04), 6.21, 1.0
     cands = [i for i, _ in candidates(rows, est, 2, x, y, 0.0, smap, g, set(), push)]
     assert "G3" not in cands
-    pick = pick_slot(rows, est, 2, x, y, 0.0, smap, g, set(), None, push, None, frozenset(),
-                   False)
+    pick = pick_slot(rows, est, 2, x, y, 0.0, smap, g, set(), None, push, None, frozenset())
     assert pick is None or pick[0] != "G3"
     # with the pusher beside it (past the box), G3 is the row's tail as in the paper
     cands = [i for i, _ in candidates(rows, est, 2, x, y, 0.0, smap, g, set(), (5.5, 1.04))]
@@ -1144,15 +1191,24 @@ def test_a_leader_held_with_no_lane_to_a_side_orders_that_row_to_creep_up() -> N
             *([gid, 0, k + 1, 19, 1] for k in (0, 1) for gid in CREEP_ROWS[k]),
             ["P", radio.CODES[pusher_mode], radio.FLANK_RIGHT | radio.FLANK_LEFT, -1, 1]]})
 
-    # the pusher holds, flanked both sides, the objects packed against the leader
-    s, cmd, out = c.step(s0, packet(1, neighbours=[pusher], ranges=ranges,
-                                    inbox=[heard("stop")], x=x, y=y), cfg)
+    # the pusher holds, flanked both sides, the objects packed against the leader;
+    # the side's search for a lane runs over a few ticks (the firmware budget)
+    # and meanwhile the leader stands and orders nothing
+    scans = s0.scans
+    for k in range(1, 40):
+        s, cmd, out = c.step(replace(s0, scans=scans), packet(
+            k, neighbours=[pusher], ranges=ranges, inbox=[heard("stop")], x=x, y=y), cfg)
+        if s.creep:
+            break
+        assert s.mode == STOP_S and cmd.v == 0.0 and not orders(out)
+        scans = s.scans
+    assert 1 < k < 40
     o = orders(out)
     assert s.mode == STOP_S and cmd.v == 0.0
     assert s.creep == 2
     assert len(o) == 1 and o[0]["to"] == "G10" and o[0]["cmd"] == "fic"
     assert o[0].get("auto") and o[0].get("ref", "L") == "L"
     # a pusher still pushing comes up into the radio keep by itself: no creep
-    s, cmd, out = c.step(s0, packet(1, neighbours=[pusher], ranges=ranges,
-                                    inbox=[heard("pushing")], x=x, y=y), cfg)
+    s, cmd, out = c.step(replace(s0, scans=scans), packet(
+        k, neighbours=[pusher], ranges=ranges, inbox=[heard("pushing")], x=x, y=y), cfg)
     assert s.creep == 0 and not orders(out) and s.mode == STOP_S

@@ -72,7 +72,8 @@ class LeaderController:
         h = health.assess(s, table, percept.tick, x, y, config.robot.comm_range, g)
         health.arrivals(h, table, x, y, s.gamma, g)
         seg, remaining, done, gamma = follow_path(s, x, y, g)
-        t = Tick(s, percept, config, g, x, y, th, table, h, seg, remaining, done, gamma, s.mode)
+        t = Tick(s, percept, config, g, x, y, th, table, h, seg, remaining, done, gamma, s.mode,
+                 scans=list(s.scans))
         sense_sides(t)
         pusher_word(t)
         t.alone = radio_alone(t)
@@ -107,7 +108,7 @@ class LeaderController:
             travellers=tuple(t.travellers), gossip=t.table, dead=t.health.dead, next_n=n,
             phis=(phis[0], phis[1]), ticks=s.ticks + 1 if t.mode == s.mode else 0,
             push_last=t.push_last, pusher_heard=s.pusher_heard or t.report is not None,
-            wall=wall, creep=creep,
+            wall=wall, creep=creep, scans=(t.scans[0], t.scans[1]),
             tactic="" if pick is None else f"{pick.kind}: {pick.why}",
         )
         wire: list[Payload] = [orders.beacon(new), *out]

@@ -199,11 +199,12 @@ def gap_clear(smap: StaticMap, est: dict[str, Point],
 
 @functools.lru_cache(maxsize=256)
 def routed(smap: StaticMap, start: Point, goal: Point,
-            discs: tuple[tuple[float, float, float], ...], need: float, prefer: float,
-            escape: float, cell: float) -> tuple[Point, ...] | None:
-    """:func:`planner.grid_route`, remembered: a standing leader asks the same
-    question every tick until somebody moves."""
-    return planner.grid_route(smap, start, goal, discs, need, prefer, escape, cell)
+           discs: tuple[tuple[float, float, float], ...],
+           fixed: tuple[tuple[float, float, float], ...], need: float, prefer: float,
+           escape: float, cell: float) -> tuple[Point, ...] | None:
+    """:func:`planner.grid_route` round ``discs`` and ``fixed``, remembered: a
+    standing leader asks the same question again once its scan comes round."""
+    return planner.grid_route(smap, start, goal, discs + fixed, need, prefer, escape, cell)
 
 
 def choose_phi(smap: StaticMap | None, sx: float, sy: float, px: float, py: float,

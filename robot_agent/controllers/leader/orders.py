@@ -16,7 +16,7 @@ from robot_agent.controllers.leader.guards import (
 )
 from robot_agent.controllers.leader.lanes import choose_phi
 from robot_agent.controllers.leader.state import MOVE, STOP_S, LeaderState, Pick, Traveller
-from robot_agent.controllers.leader.tactics.shift import pick_slot
+from robot_agent.controllers.leader.tactics.shift import scan_slot
 from robot_agent.controllers.leader.tick import Tick
 from robot_agent.interfaces import Payload
 
@@ -87,10 +87,10 @@ def shift_orders(t: Tick, phis: list[float], n: int) -> int:
         k = side.index
         if t.guard[k]:
             continue
-        pick = t.first_pick[k]
-        if pick is None or busy - t.unheard or lanes or chase:
-            pick = pick_slot(t.rows, t.est, side, t.x, t.y, t.gamma, t.smap, t.g, busy, lanes,
-                             t.push_last, chase, t.keep(), True)
+        pick = t.first_pick[k]  # what sense_sides found with nobody else sent
+        if busy - t.unheard or lanes or chase:  # the other side sent one: ask again
+            pick, _ = scan_slot(t.rows, t.est, side, t.x, t.y, t.gamma, t.smap, t.g, busy,
+                                lanes, t.push_last, chase, t.keep(), t.budget)
         if pick is None:
             continue
         gid, style, lane = pick

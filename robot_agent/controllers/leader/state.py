@@ -48,6 +48,21 @@ class Traveller:
     slot the leader has yet to reach) and joins its row ahead of the head."""
 
 
+class SideScan(NamedTuple):
+    """One side's search for a guider to fill its slot, spread over ticks
+    (the firmware budget, :data:`tactics.shift.WORK_PER_TICK`): the fixed
+    lanes from option ``next`` on, then, when none is clear (``routing``),
+    a routed lane for one candidate a tick from candidate ``route_next``
+    on. ``none``: the last whole pass found nothing (the side is the
+    obstacles' until a lane turns up); before the first pass ends, neither
+    is known and the side waits."""
+
+    next: int = 0
+    routing: bool = False
+    route_next: int = 0
+    none: bool = False
+
+
 @dataclass(frozen=True, slots=True)
 class LeaderState:
     mode: str
@@ -78,6 +93,8 @@ class LeaderState:
     """The wall order the pusher has yet to acknowledge."""
     creep: int = 0
     """The row (1, 2) stepping up a slot at a time (row creep), 0 for none."""
+    scans: tuple[SideScan, SideScan] = (SideScan(), SideScan())
+    """Each side's search for a guider (:func:`tick.sense_sides`)."""
     tactic: str = ""
     """Debug: the tactic that held the leader this tick and why (see
     :data:`robot_agent.controllers.leader.tactics.TACTICS`), empty for none."""

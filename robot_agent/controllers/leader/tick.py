@@ -16,8 +16,13 @@ from robot_agent.controllers.leader.guards import (
 )
 from robot_agent.controllers.leader.health import Health
 from robot_agent.controllers.leader.radio_graph import RadioGraph, graphs, hang_keep
-from robot_agent.controllers.leader.state import MOVE, LeaderState, SlotPick, Traveller
-from robot_agent.controllers.leader.tactics.shift import pick_slot
+from robot_agent.controllers.leader.state import MOVE, LeaderState, SideScan, SlotPick, Traveller
+from robot_agent.controllers.leader.tactics.shift import (
+    ROUTE_COST,
+    Budget,
+    grid_pick,
+    scan_slot,
+)
 from robot_agent.interfaces import AgentConfig, SensePacket, StaticMap
 from robot_agent.params import Gains
 
@@ -71,6 +76,11 @@ class Tick:
     """The side a rear fill should go to."""
     alone: bool = False
     """Going on would leave the leader out of radio reach of everyone."""
+    scans: list[SideScan] = field(default_factory=lambda: [SideScan(), SideScan()])
+    """Each side's routed-lane scan: the state's, then as the tick leaves it
+    (:func:`search_side`)."""
+    budget: Budget = field(default_factory=Budget)
+    """The work left this tick for choosing guiders (the firmware budget)."""
     _graphs: tuple[RadioGraph, RadioGraph] | None = None
     _keep: frozenset[str] | None = None
 
@@ -163,19 +173,51 @@ def sense_sides(t: Tick) -> None:
     smap = t.config.static_map
     if smap is not None:
         gl, ol, nl = list(guard), list(obst), [False, False]
-        for side in SIDES:
+        scans = t.scans
+        t.scans = [SideScan(), SideScan()]  # kept only by a side still searching
+        order = SIDES if t.tick % 2 == 0 else SIDES[::-1]  # turns at the budget
+        for side in order:
             k = side.index
             if no_guider_fits(smap, slot_map(t.x, t.y, t.gamma, side, 2 * g.r + g.eps), g):
                 gl[k] = ol[k] = True
             elif not gl[k]:
-                t.first_pick[k] = pick_slot(t.rows, t.est, side, t.x, t.y, t.gamma, smap, g,
-                                            set(t.unheard), None, t.push_last, None, t.keep(),
-                                            True)
-                if t.first_pick[k] is None:
+                t.first_pick[k], t.scans[k] = search_side(t, side, smap, scans[k])
+                if t.first_pick[k] is None and t.scans[k].none:
                     gl[k] = ol[k] = nl[k] = True
         guard, obst = (gl[0], gl[1]), (ol[0], ol[1])
         t.nolane = (nl[0], nl[1])
     t.guard, t.obst = guard, obst
+
+
+def search_side(t: Tick, side: Side, smap: StaticMap, scan: SideScan
+                ) -> tuple[SlotPick | None, SideScan]:
+    """This tick's share of a side's search for a guider (:class:`SideScan`):
+    the fixed lanes (:func:`scan_slot`), then routed ones (:func:`grid_pick`),
+    as far as the tick's budget goes. A side whose search has yet to end a
+    pass waits; one whose last pass found nothing counts as the obstacles'
+    while the next runs. No routing while a guider is unheard or the pusher
+    unseen."""
+    g = t.g
+    if not scan.routing:
+        pick, resume = scan_slot(t.rows, t.est, side, t.x, t.y, t.gamma, smap, g,
+                                 set(t.unheard), None, t.push_last, None, t.keep(), t.budget,
+                                 scan.next)
+        if pick is not None:
+            return pick, SideScan()
+        if resume is not None:
+            return None, scan._replace(next=resume)
+        scan = scan._replace(next=0, routing=True, route_next=0)
+    if t.push_last is None or t.unheard:
+        return None, SideScan(none=True)
+    if not t.budget.take(ROUTE_COST):
+        return None, scan
+    pick, nxt = grid_pick(t.rows, t.est, side, t.x, t.y, t.gamma, smap, g, t.push_last,
+                          t.keep(), scan.route_next)
+    if pick is not None:
+        return pick, SideScan()
+    if nxt is None:
+        return None, SideScan(none=True)
+    return None, scan._replace(route_next=nxt)
 
 
 def pusher_word(t: Tick) -> None:

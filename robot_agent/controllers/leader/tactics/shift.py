@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 from robot_agent.controllers.formation import (
     Point,
@@ -25,12 +26,36 @@ from robot_agent.controllers.leader.state import SlotPick
 from robot_agent.interfaces import StaticMap
 from robot_agent.params import Gains
 
+#: The work one tick may spend choosing guiders for the slots, in lanes
+#: checked (a lane: its legs against the map, and the standing guiders):
+#: the firmware budget. A lane costs 0.1-0.4 ms here, a side with seven
+#: candidates and five routes each up to 35 lanes. What is left for the
+#: next tick is taken up there (:class:`SideScan`).
+WORK_PER_TICK = 12
+#: What :func:`candidates` costs, and one routed lane (:func:`grid_pick`),
+#: in lanes.
+CANDIDATES_COST = 2
+ROUTE_COST = 8
+
+
+@dataclass(slots=True)
+class Budget:
+    """The lanes this tick may still check (:data:`WORK_PER_TICK`)."""
+
+    left: int = WORK_PER_TICK
+
+    def take(self, n: int = 1) -> bool:
+        if self.left < n:
+            return False
+        self.left -= n
+        return True
+
 
 def pick_slot(rows: Rows, est: dict[str, Point],
               row: int, x: float, y: float, gamma: float, smap: StaticMap | None, g: Gains,
               busy: set[str], lanes: set[int] | None = None,
               push: Point | None = None, chase: set[int] | None = None,
-              keep: frozenset[str] = frozenset(), route: bool = False
+              keep: frozenset[str] = frozenset()
               ) -> SlotPick | None:
     """Which guider fills row ``row``'s slot, which way round (its style), and its lane.
 
@@ -49,14 +74,29 @@ def pick_slot(rows: Rows, est: dict[str, Point],
     round. After an obstacle stranded a row (paper-one-obstacle), both
     slots then fill in one trip instead of two, the re-symmetrising too.
     ``keep``: radio bridges (:meth:`RadioGraph.bridges`), never picked; a
-    corridor lane must also keep clear of the guiders standing. With
-    ``route``, when none of those lanes is clear and no other guider is
-    sent this cycle, a routed lane (:meth:`_grid_pick`)."""
+    corridor lane must also keep clear of the guiders standing. When none
+    of those lanes is clear, :func:`grid_pick` may route one. With no
+    limit on the work: :func:`scan_slot` spreads it over ticks."""
+    return scan_slot(rows, est, row, x, y, gamma, smap, g, busy, lanes, push, chase, keep,
+                     Budget(1 << 30))[0]
+
+
+def scan_slot(rows: Rows, est: dict[str, Point],
+              row: int, x: float, y: float, gamma: float, smap: StaticMap | None, g: Gains,
+              busy: set[str], lanes: set[int] | None, push: Point | None,
+              chase: set[int] | None, keep: frozenset[str], budget: Budget, start: int = 0
+              ) -> tuple[SlotPick | None, int | None]:
+    """:func:`pick_slot` within ``budget``, from its ``start``-th option (a
+    candidate and one of :data:`ROUTES`): the pick, and where to go on from
+    next tick if the budget ran out first (None: the options were all tried)."""
     used = lanes or set()
     chasing = chase or set()
     need = g.r + g.lane_clear
     body = 2 * g.r + 0.25 * g.eps
     seen: set[tuple[str, int]] = set()
+    if not budget.take(CANDIDATES_COST):
+        return None, start
+    n = -1
     for gid, style in candidates(rows, est, row, x, y, gamma, smap, g, busy, push):
         crosses = style != (1 if row == 1 else -1)
         follows = style in chasing and not crosses
@@ -67,44 +107,49 @@ def pick_slot(rows: Rows, est: dict[str, Point],
             continue  # one crossing of the leader's front at a time
         seen.add((gid, style))
         for corridor, shift in ROUTES:
+            n += 1
+            if n < start:
+                continue
+            if not budget.take():
+                return None, n
             lane = route_lane(rows, est, gid, style, row, x, y, gamma, push, g, corridor,
                               shift * g.r)
-            if not lane:
-                continue
-            if smap is not None:
-                p0 = est[gid]
-                pts = [p0, *((p0[0] + a, p0[1] + b) for a, b in lane)]
-                if not lane_clear(smap, pts, need, 0.5 * g.r):
-                    continue
-                # the corridor runs past guiders stranded in both rows
-                if corridor and not (robots_clear(est, gid, pts, body)
-                                     and gap_clear(smap, est, rows, style, pts[2],
-                                                         pts[3], g, gid)):
-                    continue
-                # Round the back, the crossing is laid in the leader's
-                # frame: where the path bends, the rows' tails stand
-                # askew to it, and the crossing may run through the
-                # other row (0.6 x 0.45 m boxes on alternating sides, the
-                # path 15 deg up: it ran 0.1 m from the centre of that
-                # row's tail, sent on in the same cycle and still there;
-                # the follower strayed into the corridor for good).
-                if not corridor and gid not in rows[0 if style > 0 else 1] \
-                        and not robots_clear(est, gid, pts[:4], body):
-                    continue
-            return SlotPick(gid, style, lane)
-    if route and smap is not None and push is not None and not busy:
-        return grid_pick(rows, est, row, x, y, gamma, smap, g, push, keep)
-    return None
+            if lane and (smap is None or _lane_ok(rows, est, gid, style, lane, corridor,
+                                                  smap, need, body, g)):
+                return SlotPick(gid, style, lane), None
+    return None, None
+
+
+def _lane_ok(rows: Rows, est: dict[str, Point], gid: str, style: int, lane: tuple[Point, ...],
+             corridor: bool, smap: StaticMap, need: float, body: float, g: Gains) -> bool:
+    """Whether ``gid``'s lane keeps clear of the map and, where it must, of the
+    guiders standing."""
+    p0 = est[gid]
+    pts = [p0, *((p0[0] + a, p0[1] + b) for a, b in lane)]
+    if not lane_clear(smap, pts, need, 0.5 * g.r):
+        return False
+    # the corridor runs past guiders stranded in both rows
+    if corridor:
+        return robots_clear(est, gid, pts, body) and gap_clear(smap, est, rows, style, pts[2],
+                                                               pts[3], g, gid)
+    # Round the back, the crossing is laid in the leader's frame: where the
+    # path bends, the rows' tails stand askew to it, and the crossing may run
+    # through the other row (0.6 x 0.45 m boxes on alternating sides, the path
+    # 15 deg up: it ran 0.1 m from the centre of that row's tail, sent on in the
+    # same cycle and still there; the follower strayed into the corridor for good).
+    return gid in rows[0 if style > 0 else 1] or robots_clear(est, gid, pts[:4], body)
 
 
 def grid_pick(rows: Rows, est: dict[str, Point],
               row: int, x: float, y: float, gamma: float, smap: StaticMap, g: Gains,
-              push: Point, keep: frozenset[str]
-              ) -> SlotPick | None:
-    """A lane routed on the model (:func:`planner.grid_route`) for the first
-    candidate that has one, to the point beside row ``row``'s slot, outside.
+              push: Point, keep: frozenset[str], index: int
+              ) -> tuple[SlotPick | None, int | None]:
+    """A lane routed on the model (:func:`planner.grid_route`) to the point
+    beside row ``row``'s slot, outside, for one candidate this tick: the
+    ``index``-th that can be sent, in :func:`candidates`' order. Returns the
+    pick and the next candidate's index (None: that was the last).
 
-    The fixed routes of :meth:`_lane` go along a row's outside, round the
+    The fixed routes of :func:`route_lane` go along a row's outside, round the
     back or up the corridor behind the pusher, in straight legs. Small
     boxes on alternating sides, each 0.3 m from the side walls, close them
     all once the pusher stands beside the second box: its row is stranded
@@ -116,29 +161,33 @@ def grid_pick(rows: Rows, est: dict[str, Point],
     every guider the model has standing, the leader, the pusher and the
     objects between them, and runs down the middle of the passages it
     takes."""
+    ids: list[str] = []
+    for gid, _ in candidates(rows, est, row, x, y, gamma, smap, g, set(), push):
+        if gid not in ids and gid not in keep and gid in est:
+            ids.append(gid)
+    if not ids:
+        return None, None
+    k = min(index, len(ids) - 1)
+    gid = ids[k]
     off = 2 * g.r + g.eps
     width = 2 * g.r + g.s_desired
     body = 2 * g.r + 0.25 * g.eps
-    style = 1 if row == 1 else -1
     goal = frame(x, y, gamma)[2](0.0, row_sign(row) * (off + width))
     wide = max(g.r, g.object_max) + g.r + 0.25 * g.eps  # round the objects' line
     n = max(2, math.ceil(math.hypot(x - push[0], y - push[1]) / g.plan_grid))
-    fixed = [(x, y, body), (push[0], push[1], body),
+    fixed = ((x, y, body), (push[0], push[1], body),
              *((push[0] + (x - push[0]) * i / n, push[1] + (y - push[1]) * i / n, wide)
-               for i in range(1, n))]
-    tried: set[str] = set()
-    for gid, _ in candidates(rows, est, row, x, y, gamma, smap, g, set(), push):
-        if gid in tried or gid in keep or gid not in est:
-            continue
-        tried.add(gid)
-        discs = tuple((round(qx, 2), round(qy, 2), body) for i, (qx, qy) in sorted(est.items())
-                      if i != gid) + tuple(fixed)
-        p0 = est[gid]
-        route = routed(smap, (round(p0[0], 2), round(p0[1], 2)), goal, discs,
-                        g.r + 2 * g.lane_clear, g.r, body, g.plan_grid)
-        if route is not None:
-            return SlotPick(gid, style, tuple((px - p0[0], py - p0[1]) for px, py in route))
-    return None
+               for i in range(1, n)))
+    discs = tuple((round(qx, 2), round(qy, 2), body) for i, (qx, qy) in sorted(est.items())
+                  if i != gid)
+    p0 = est[gid]
+    route = routed(smap, (round(p0[0], 2), round(p0[1], 2)), goal, discs, fixed,
+                   g.r + 2 * g.lane_clear, g.r, body, g.plan_grid)
+    nxt = k + 1 if k + 1 < len(ids) else None
+    if route is None:
+        return None, nxt
+    lane = tuple((px - p0[0], py - p0[1]) for px, py in route)
+    return SlotPick(gid, 1 if row == 1 else -1, lane), nxt
 
 
 def candidates(rows: Rows, est: dict[str, Point],
