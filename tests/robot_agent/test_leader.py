@@ -8,6 +8,8 @@ from collections.abc import Sequence
 from dataclasses import replace
 from typing import Any
 
+import pytest
+
 from robot_agent.controllers import radio
 from robot_agent.controllers.formation import Side, outside_lane
 from robot_agent.controllers.leader import MOVE, STOP_S, LeaderController, Traveller
