@@ -561,16 +561,24 @@ def test_a_slot_s_search_spreads_over_ticks_within_the_budget_and_picks_as_in_on
     est = {"G1": (5.6, 0.75), "G2": (5.35, 0.75),
            "G4": (4.75, 1.25), "G5": (4.5, 1.25), "G6": (2.3, 1.25)}
     push = (5.1, 1.0)
-    args = (rows, est, 1, 5.9, 1.0, 0.0, smap, g, set(), None, push, None, frozenset())
+    args: tuple[Any, ...] = (rows, est, 1, 5.9, 1.0, 0.0, smap, g, set(), None, push, None,
+                             frozenset())
     whole = shift.pick_slot(*args)
     assert whole is not None
     checked: list[int] = []
     real = shift.route_lane
-    monkeypatch.setattr(shift, "route_lane", lambda *a: checked.append(1) or real(*a))
-    ticks, start, pick = 0, 0, None
+
+    def counted(*a: Any) -> Any:
+        checked.append(1)
+        return real(*a)
+
+    monkeypatch.setattr(shift, "route_lane", counted)
+    ticks, pick = 0, None
+    start: int | None = 0
     per_tick = shift.CANDIDATES_COST + 1
     while pick is None and start is not None:
         checked.clear()
+        assert start is not None
         pick, resume = shift.scan_slot(*args, shift.Budget(per_tick), start)
         assert len(checked) <= per_tick - shift.CANDIDATES_COST
         ticks += 1
@@ -966,7 +974,9 @@ def test_a_lane_is_routed_round_the_guiders_when_no_fixed_route_reaches_the_slot
     keep = frozenset({"G3", "G4", "G5", "G6", "G8", "G11", "G12", "G13", "G14"})  # its links
     assert pick_slot(rows, est, 1, x, y, gamma, smap, g, set(), None, push, None, keep) is None
     pick, index = None, 0
-    while pick is None and index is not None:  # one candidate a tick
+    while pick is None:
+        assert index is not None  # one candidate a tick
+        index = int(index)
         pick, index = grid_pick(rows, est, 1, x, y, gamma, smap, g, push, keep, index)
     assert pick is not None
     gid, style, lane = pick
