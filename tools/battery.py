@@ -32,6 +32,9 @@ def register(sub: Any) -> None:
                    help="an override applied to every run")
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="worker processes")
     p.add_argument("--json", action="store_true", help="print the rows as JSON, last line")
+    p.add_argument("--rows", metavar="FILE",
+                   help="append each run's row to FILE (JSON lines) as it ends: an "
+                        "interrupted battery keeps what it ran")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=cmd_battery)
 
@@ -130,11 +133,25 @@ def cmd_battery(args: argparse.Namespace) -> int:
     jobs = [(f, fixed) for f in args.files]
     ctx = multiprocessing.get_context("spawn")  # a worker must not inherit this process
     rows: list[dict[str, Any]] = []
-    with (ctx.Pool(max(1, min(args.jobs, len(jobs)))) as pool,
-          CountProgress(len(jobs), "battery: runs", quiet=args.quiet) as progress):
-        for row in pool.imap(run_one, jobs, chunksize=1):
-            rows.append(row)
-            progress.advance()
+    try:
+        sink = open(args.rows, "a", encoding="utf-8") if args.rows else None  # noqa: SIM115
+    except OSError as exc:
+        print(f"swarm battery: --rows {args.rows}: {exc.strerror}", file=sys.stderr)
+        return 2
+    try:
+        with (ctx.Pool(max(1, min(args.jobs, len(jobs)))) as pool,
+              CountProgress(len(jobs), "battery: runs", quiet=args.quiet) as progress):
+            for row in pool.imap_unordered(run_one, jobs, chunksize=1):
+                rows.append(row)
+                if sink is not None:
+                    sink.write(json.dumps(row) + "\n")
+                    sink.flush()
+                progress.advance()
+    finally:
+        if sink is not None:
+            sink.close()
+    order = {f: i for i, f in enumerate(args.files)}
+    rows.sort(key=lambda r: order[r["file"]])
     if all("invalid" in r for r in rows):
         for r in rows:
             print(f"swarm battery: {r['invalid']}", file=sys.stderr)
