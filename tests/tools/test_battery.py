@@ -7,9 +7,9 @@ import shutil
 from pathlib import Path
 
 import pytest
-
 from swarm_tools.battery import mirror_pairs
 from swarm_tools.cli import main
+
 from world_server.scenario import builtin_dir
 
 
