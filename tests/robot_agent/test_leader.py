@@ -950,6 +950,26 @@ def test_the_leader_s_own_links_count_at_the_radio_s_full_reach() -> None:
     assert hanging(rows, est, (5.55, 0.95), None, cfg) == frozenset({"G2", "G3"})
 
 
+def test_radio_bridges_are_the_guiders_whose_leaving_splits_the_graph() -> None:
+    # bridges() finds articulation points by one search; by definition they
+    # are the nodes whose removal leaves more pieces (random graphs)
+    import random
+
+    rng = random.Random(7)
+    for _ in range(400):
+        n = rng.randint(1, 18)
+        p = rng.random() * 0.5
+        edges = {(a, b) for a in range(n) for b in range(a + 1, n) if rng.random() < p}
+        adj = tuple(tuple(sorted({b for e in edges if a in e for b in e if b != a}))
+                    for a in range(n))
+        ids = tuple(["L", "P", *(f"G{i}" for i in range(n))][:n])
+        graph = RadioGraph(ids, adj)
+        whole = graph.pieces()
+        assert graph.bridges() == frozenset(
+            ids[a] for a in range(n)
+            if ids[a] not in ("L", "P") and adj[a] and graph.pieces(a) > whole)
+
+
 def test_a_lane_is_routed_round_the_guiders_when_no_fixed_route_reaches_the_slot() -> None:
     # Small boxes on alternating sides (``_close_boxes``), 200 s into a run:
     # the pusher stands by the second box, the leader past it, both slots

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -76,11 +77,46 @@ class RadioGraph:
         pieces: ordering one away would leave the guiders it alone relays for
         unheard, taken for dead. Pieces, not the leader's own: the model is a
         few cm off, and a group it puts just out of the leader's reach may
-        still be heard."""
-        whole = self.pieces()
-        return frozenset(self.ids[a] for a in range(len(self.ids))
-                         if self.ids[a] not in ("L", "P") and self.adj[a]
-                         and self.pieces(a) > whole)
+        still be heard. (The graph's articulation points, by one depth-first
+        search of each piece: Hopcroft and Tarjan.)"""
+        cut = self.cut_nodes()
+        return frozenset(self.ids[a] for a in cut if self.ids[a] not in ("L", "P"))
+
+    def cut_nodes(self) -> set[int]:
+        """The nodes whose removal leaves more pieces (articulation points)."""
+        n = len(self.ids)
+        order = [-1] * n
+        low = [0] * n
+        cut: set[int] = set()
+        counter = 0
+        for root in range(n):
+            if order[root] >= 0:
+                continue
+            order[root] = low[root] = counter
+            counter += 1
+            children = 0
+            stack = [(root, -1, iter(self.adj[root]))]
+            while stack:
+                a, parent, it = stack[-1]
+                b = next(it, None)
+                if b is None:
+                    stack.pop()
+                    if parent >= 0:
+                        low[parent] = min(low[parent], low[a])
+                        if parent != root and low[a] >= order[parent]:
+                            cut.add(parent)
+                    continue
+                if order[b] < 0:
+                    order[b] = low[b] = counter
+                    counter += 1
+                    if a == root:
+                        children += 1
+                    stack.append((b, a, iter(self.adj[b])))
+                elif b != parent:
+                    low[a] = min(low[a], order[b])
+            if children > 1:
+                cut.add(root)
+        return cut
 
 
 def hanging(rows: Rows, est: dict[str, Point],
@@ -105,10 +141,12 @@ def graphs(rows: Rows, est: dict[str, Point], leader: Point, push: Point | None,
             RadioGraph.build(rows, est, leader, None, LINK * reach, reach))
 
 
+@functools.lru_cache(maxsize=64)
 def hang_keep(full: RadioGraph, strict: RadioGraph,
-               rows: Rows) -> frozenset[str]:
+              rows: Rows) -> frozenset[str]:
     """The standing guiders without which others would hang (:func:`_hanging`),
-    from the two graphs of :func:`_graphs`."""
+    from the two graphs of :func:`_graphs` (remembered: a standing team's
+    graphs are the same tick after tick)."""
     now = full.reach() - strict.reach()
     return frozenset(i for r in rows for i in r
                      if full.reach(i) - strict.reach(i) - now - {"L", "P", i})
