@@ -11,7 +11,7 @@ from typing import Any
 import pytest
 
 from robot_agent.controllers import radio
-from robot_agent.controllers.formation import Side, outside_lane
+from robot_agent.controllers.formation import Point, Rows, Side, outside_lane
 from robot_agent.controllers.leader import MOVE, STOP_S, LeaderController, Traveller
 from robot_agent.controllers.leader.guards import sole_flank, walled_run
 from robot_agent.controllers.leader.lanes import gap_clear, lane_clear, robots_clear, route_lane
@@ -509,6 +509,22 @@ def test_no_e1l_away_from_a_near_pusher_a_rear_fill_can_flank() -> None:
     assert len(o) == 1 and o[0]["to"] == "G5" and o[0].get("ref") == "P"
 
 
+def _corridor_layout() -> tuple[StaticMap, Any, Rows, dict[str, Point], Point]:
+    """Boxes on alternating sides: row 2 (left) ends at a box ahead of it, and
+    a first box behind, on row 1's side, closes the way round the back."""
+    from robot_agent.params import gains as _gains
+
+    back_box = ((2.6, 0.15), (3.4, 0.15), (3.4, 0.75), (2.6, 0.75))
+    front_box = ((4.9, 1.25), (5.7, 1.25), (5.7, 1.85), (4.9, 1.85))
+    smap = StaticMap(size=(7.0, 2.0), obstacles=(back_box, front_box), goal=(6.3, 1.0),
+                     goal_radius=0.4)
+    rows = (("G1", "G2"), ("G4", "G5", "G6"))
+    est = {"G1": (5.6, 0.75), "G2": (5.35, 0.75),
+           "G4": (4.75, 1.25), "G5": (4.5, 1.25), "G6": (2.3, 1.25)}
+    push = (5.1, 1.0)
+    return smap, _gains(config(smap)), rows, est, push
+
+
 def test_stranded_guider_runs_up_the_corridor_behind_the_pusher_when_a_box_closes_the_back(
 ) -> None:
     # Boxes on alternating sides: row 2 (left) ends at a box ahead of it, and a
@@ -516,17 +532,8 @@ def test_stranded_guider_runs_up_the_corridor_behind_the_pusher_when_a_box_close
     # formation. Row 2's tail steps into the empty corridor behind the pusher,
     # runs up it and crosses behind the pusher and row 1's tail to row 1's
     # outside; every leg keeps clear of both boxes.
-    from robot_agent.params import gains as _gains
 
-    back_box = ((2.6, 0.15), (3.4, 0.15), (3.4, 0.75), (2.6, 0.75))
-    front_box = ((4.9, 1.25), (5.7, 1.25), (5.7, 1.85), (4.9, 1.85))
-    smap = StaticMap(size=(7.0, 2.0), obstacles=(back_box, front_box), goal=(6.3, 1.0),
-                     goal_radius=0.4)
-    g = _gains(config(smap))
-    rows = (("G1", "G2"), ("G4", "G5", "G6"))
-    est = {"G1": (5.6, 0.75), "G2": (5.35, 0.75),
-           "G4": (4.75, 1.25), "G5": (4.5, 1.25), "G6": (2.3, 1.25)}
-    push = (5.1, 1.0)
+    smap, g, rows, est, push = _corridor_layout()
     # the way round the back (crossing behind G6, through the first box) is closed
     back = route_lane(rows, est, "G6", +1, 1, 5.9, 1.0, 0.0, push, g)
     p0 = est["G6"]
@@ -550,17 +557,8 @@ def test_a_slot_s_search_spreads_over_ticks_within_the_budget_and_picks_as_in_on
     # tick where it stopped, never checks more lanes in a tick than the
     # budget allows, and ends with the pick one unlimited search makes.
     from robot_agent.controllers.leader.tactics import shift
-    from robot_agent.params import gains as _gains
 
-    back_box = ((2.6, 0.15), (3.4, 0.15), (3.4, 0.75), (2.6, 0.75))
-    front_box = ((4.9, 1.25), (5.7, 1.25), (5.7, 1.85), (4.9, 1.85))
-    smap = StaticMap(size=(7.0, 2.0), obstacles=(back_box, front_box), goal=(6.3, 1.0),
-                     goal_radius=0.4)
-    g = _gains(config(smap))
-    rows = (("G1", "G2"), ("G4", "G5", "G6"))
-    est = {"G1": (5.6, 0.75), "G2": (5.35, 0.75),
-           "G4": (4.75, 1.25), "G5": (4.5, 1.25), "G6": (2.3, 1.25)}
-    push = (5.1, 1.0)
+    smap, g, rows, est, push = _corridor_layout()
     args: tuple[Any, ...] = (rows, est, 1, 5.9, 1.0, 0.0, smap, g, set(), None, push, None,
                              frozenset())
     whole = shift.pick_slot(*args)
