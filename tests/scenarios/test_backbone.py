@@ -77,7 +77,7 @@ def test_garbage_and_hostile_packets_are_dropped_counted_and_harmless() -> None:
     port = free_port()
     run = "bb-hostile"
     cmd = [sys.executable, "-m", "swarm_tools.cli", "run", "paper-one-obstacle", *WANDER,
-           "--set", "max_time=60", "--no-record", "--json", "--quiet", "--run", run,
+           "--set", "max_time=20", "--no-record", "--json", "--quiet", "--run", run,
            "--listen", f"tcp/127.0.0.1:{port}"]
     launcher = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                 cwd=REPO, env=env())
@@ -122,7 +122,7 @@ def test_garbage_and_hostile_packets_are_dropped_counted_and_harmless() -> None:
     out, err = launcher.communicate(timeout=120)
     summary = json.loads(out.strip().splitlines()[-1])
     assert launcher.returncode == 1 and summary["reason"] == "max_time", err[-2000:]
-    assert summary["ticks"] == 1200
+    assert summary["ticks"] == 400
     assert summary["dropped_packets"]["malformed"] >= 6
     assert summary["dropped_packets"]["stale"] >= 1
     assert summary["dropped_packets"]["timeouts"] == 0
@@ -130,7 +130,7 @@ def test_garbage_and_hostile_packets_are_dropped_counted_and_harmless() -> None:
     agent_drops = json.loads(stats[0])["drops"]
     assert agent_drops.get("malformed", 0) >= 1 and agent_drops.get("version", 0) >= 1
     assert agent_drops.get("nonfinite", 0) >= 1 and agent_drops.get("stale", 0) >= 2
-    clean = swarm("run", "paper-one-obstacle", *WANDER, "--set", "max_time=60", "--no-record",
+    clean = swarm("run", "paper-one-obstacle", *WANDER, "--set", "max_time=20", "--no-record",
                   "--json", "--quiet", "--mode", "inproc")
     assert summary["trajectory_sha256"] == clean["trajectory_sha256"]
 

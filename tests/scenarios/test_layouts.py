@@ -23,7 +23,8 @@ LAYOUTS = Path(__file__).parent / "layouts"
 SLOW = {"alternating-three", "alternating-three-small", "alternating-mirror",
         "alternating-wide", "alternating-shift", "alternating-goal", "alternating",
         "three-objects-hug", "slanted-bar", "alternating-medium", "alternating-small",
-        "triangle", "slanted-tip", "turn"}
+        "triangle", "slanted-tip", "turn", "alternating-three-objects", "slanted",
+        "three-objects-early", "alternating-square"}
 
 #: Each layout and its transport time (simulated s, the README's table),
 #: the weight :func:`tests.scenarios._pool.prefetch` orders the runs by.
