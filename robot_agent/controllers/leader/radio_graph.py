@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import functools
-import math
 from dataclasses import dataclass
+
+import numpy as np
 
 from robot_agent.controllers.formation import (
     Point,
@@ -39,11 +40,14 @@ class RadioGraph:
         for i in (i for r in rows for i in r if i in est):
             ids.append(i)
             pos.append(est[i])
-        n = len(ids)
         lr = reach if lead_reach is None else lead_reach
-        adj = tuple(tuple(b for b in range(n) if b != a and math.hypot(
-            pos[a][0] - pos[b][0], pos[a][1] - pos[b][1]) < (lr if 0 in (a, b) else reach))
-            for a in range(n))
+        xy = np.array(pos)
+        d = np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
+        limit = np.full(d.shape, reach)
+        limit[0, :] = limit[:, 0] = lr
+        linked = d < limit
+        np.fill_diagonal(linked, False)
+        adj = tuple(tuple(int(b) for b in np.flatnonzero(row)) for row in linked)
         return RadioGraph(tuple(ids), adj)
 
     def _spread(self, a: int, seen: set[int]) -> None:
