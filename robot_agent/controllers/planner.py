@@ -23,7 +23,7 @@ Pure functions of the static map: the leader calls :func:`plan` once, on its
 first tick (it needs its own pose), never per tick. :func:`grid_route` is the
 leader's lane router of last resort (A* on a grid, round the guiders its model
 has standing as well as the map): called only when no fixed lane reaches a
-slot, its answers remembered while nothing moves.
+slot, for one candidate a tick, its answers remembered while nothing moves.
 """
 
 from __future__ import annotations

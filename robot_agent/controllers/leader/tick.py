@@ -77,8 +77,8 @@ class Tick:
     alone: bool = False
     """Going on would leave the leader out of radio reach of everyone."""
     scans: list[SideScan] = field(default_factory=lambda: [SideScan(), SideScan()])
-    """Each side's routed-lane scan: the state's, then as the tick leaves it
-    (:func:`search_side`)."""
+    """Each side's search for a guider: the state's, then as the tick leaves
+    it (:func:`search_side`)."""
     budget: Budget = field(default_factory=Budget)
     """The work left this tick for choosing guiders (the firmware budget)."""
     _graphs: tuple[RadioGraph, RadioGraph] | None = None
