@@ -30,8 +30,8 @@ from robot_agent.params import Gains
 #: checked (a lane: its legs against the map, and the standing guiders):
 #: the firmware budget. A lane costs 0.1-0.4 ms here, a side with seven
 #: candidates and five routes each up to 35 lanes; the rest of a leader's
-#: step about 1-2 ms. What is left for the
-#: next tick is taken up there (:class:`SideScan`).
+#: step about 1-2 ms. What is left for the next tick is taken up there
+#: (:class:`SideScan`).
 WORK_PER_TICK = 12
 #: What :func:`candidates` costs, and one routed lane (:func:`grid_pick`),
 #: in lanes.
