@@ -13,6 +13,7 @@ COPY pyproject.toml README.md ./
 COPY robot_agent robot_agent
 COPY world_server world_server
 COPY tools tools
+COPY robot_emulator robot_emulator
 RUN python3 -m venv /opt/venv \
  && /opt/venv/bin/pip install --no-cache-dir ${PIP_OPTS} --find-links /wheels . \
  && rm -rf /wheels

@@ -81,3 +81,17 @@ def test_paths_work_wherever_the_file_is_written_and_a_scenario_file_is_mounted(
     assert world["command"][1] == dest == "/scenarios/mine.toml"
     agent = doc["services"]["robot-g3"]
     assert (out.parent / agent["build"]["context"]).resolve() == REPO
+
+
+def test_the_image_copies_every_package_the_project_installs() -> None:
+    # pyproject's package directories must all be in the image, or `pip install .`
+    # inside it fails (robot_emulator was missing: "package directory
+    # 'robot_emulator' does not exist", found by running tests/scenarios/test_podman.py)
+    import tomllib
+
+    repo = Path(__file__).resolve().parents[2]
+    dirs = set(tomllib.loads((repo / "pyproject.toml").read_text())["tool"]["setuptools"]
+               ["package-dir"].values())
+    copied = {line.split()[1] for line in (repo / "deploy" / "Dockerfile").read_text().splitlines()
+              if line.startswith("COPY ")}
+    assert dirs and dirs <= copied, dirs - copied
