@@ -47,8 +47,7 @@ from robot_agent.zenoh_link import (
     fetch_config,
     install_stop_signals,
     make_config,
-    open_session,
-    stop_or_orphaned,
+    open_process_session,
 )
 
 log = logging.getLogger("robot_agent")
@@ -117,13 +116,9 @@ def gateway_main(args: argparse.Namespace) -> int:
         print(f"robot-agent: {exc}", file=sys.stderr)
         return 2
     parent = args.exit_with_parent
-
-    give_up = stop_or_orphaned(stop, parent)
-
-    try:
-        session = open_session(conf, args.config_timeout, give_up)
-    except ConnectionError as exc:
-        print(f"robot-agent: {exc}", file=sys.stderr)
+    session, give_up = open_process_session(conf, args.config_timeout, stop, parent,
+                                            "robot-agent")
+    if session is None:
         return 1
     driver: Driver | None = None
     try:

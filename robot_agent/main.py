@@ -99,8 +99,7 @@ def main(argv: list[str] | None = None) -> int:
         fetch_config,
         install_stop_signals,
         make_config,
-        open_session,
-        stop_or_orphaned,
+        open_process_session,
     )
 
     stop = install_stop_signals()
@@ -114,15 +113,11 @@ def main(argv: list[str] | None = None) -> int:
     # The launcher's PID comes on the command line: reading getppid() here could
     # already see init if the launcher died while this interpreter started.
     parent = args.exit_with_parent
-
-    give_up = stop_or_orphaned(stop, parent)
-
     # A robot may boot before its world server (or gateway): keep trying, unless
     # told to stop or the launcher that started it is gone.
-    try:
-        session = open_session(conf, args.config_timeout, give_up)
-    except ConnectionError as exc:
-        print(f"robot-agent: {exc}", file=sys.stderr)
+    session, give_up = open_process_session(conf, args.config_timeout, stop, parent,
+                                            "robot-agent")
+    if session is None:
         return 1
     try:
         try:

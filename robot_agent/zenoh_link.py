@@ -15,6 +15,7 @@ import json
 import logging
 import os
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -102,6 +103,20 @@ def stop_or_orphaned(stop: threading.Event, parent: int | None) -> Callable[[], 
     """The ``give_up`` of :func:`open_session` and :func:`fetch_config` for a
     process: a stop signal came, or the launcher ``parent`` (a PID) is gone."""
     return lambda: stop.is_set() or (parent is not None and os.getppid() != parent)
+
+
+def open_process_session(conf: zenoh.Config, timeout: float, stop: threading.Event,
+                         parent: int | None, prog: str
+                         ) -> tuple[zenoh.Session | None, Callable[[], bool]]:
+    """A process's session (:func:`open_session`, giving up on a stop signal or
+    when the launcher ``parent`` is gone) and its ``give_up``; None, with the
+    reason printed as ``prog: ...``, when no session could be opened."""
+    give_up = stop_or_orphaned(stop, parent)
+    try:
+        return open_session(conf, timeout, give_up), give_up
+    except ConnectionError as exc:
+        print(f"{prog}: {exc}", file=sys.stderr)
+        return None, give_up
 
 
 def open_session(conf: zenoh.Config, timeout: float,

@@ -36,8 +36,7 @@ from robot_agent.zenoh_link import (
     fetch_config,
     install_stop_signals,
     make_config,
-    open_session,
-    stop_or_orphaned,
+    open_process_session,
 )
 from robot_emulator.body import EmulatedBody
 
@@ -99,13 +98,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     stop = install_stop_signals()
     parent = args.exit_with_parent
-
-    give_up = stop_or_orphaned(stop, parent)
-
-    try:
-        session = open_session(conf, args.config_timeout, give_up)
-    except ConnectionError as exc:
-        print(f"robot-emulator: {exc}", file=sys.stderr)
+    session, give_up = open_process_session(conf, args.config_timeout, stop, parent,
+                                            "robot-emulator")
+    if session is None:
         return 1
     try:
         try:
