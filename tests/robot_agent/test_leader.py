@@ -18,9 +18,10 @@ from robot_agent.controllers.leader.lanes import gap_clear, lane_clear, robots_c
 from robot_agent.controllers.leader.radio_graph import RadioGraph, hanging
 from robot_agent.controllers.leader.state import LeaderState, SlotPick
 from robot_agent.controllers.leader.tactics.alternating import pick_ahead, pick_creep, pick_gather
-from robot_agent.controllers.leader.tactics.rear import pick_rear
+from robot_agent.controllers.leader.tactics.rear import pick_rear, scan_rear
 from robot_agent.controllers.leader.tactics.shift import (
     ROUTE_WORK,
+    Budget,
     candidates,
     grid_pick,
     pick_slot,
@@ -691,6 +692,34 @@ def test_a_guider_that_alone_relays_for_others_is_a_radio_bridge() -> None:
     # G4 close enough to the pusher to be heard without G3: only G4 relays
     est["G4"] = (3.95, 1.25)
     assert RadioGraph.build(rows, est, (4.75, 1.0), (4.3, 1.0), 0.51).bridges() == frozenset({"G4"})
+
+
+def test_a_rear_fill_search_spread_over_ticks_finds_the_one_go_pick() -> None:
+    # The fall-back layout above: the rear fill's search tries every lane
+    # before the row's own guider falls back (31 lanes against the map here).
+    # Within a budget of two lanes a tick it goes on where it stopped and ends
+    # with the same pick; with no budget left it still checks one lane a tick.
+    from robot_agent.params import gains as _gains
+
+    smap = _close_boxes()
+    g = _gains(config(smap))
+    rows = (("G11", "G12", "G7", "G1"), LEFT_ROW)
+    est = {"G11": (4.45, 0.8), "G12": (4.2, 0.75), "G7": (2.56, 0.69), "G1": (2.3, 0.75),
+           **LEFT_STANDS}
+    args = (rows, est, Side.RIGHT, (3.43, 0.95), 4.4, 1.08, 0.0, smap, g, frozenset())
+    whole = pick_rear(*args)
+    assert whole is not None
+    start: int | None = 0
+    ticks = 0
+    found = None
+    while start is not None and found is None:
+        budget = Budget(2)
+        found, start = scan_rear(*args, budget, start)
+        assert budget.left >= 0
+        ticks += 1
+    assert found == whole and ticks == 16
+    progress = scan_rear(*args, Budget(0), 5)
+    assert progress == (None, 6)
 
 
 def test_a_rear_fill_never_takes_the_guider_that_relays_for_the_row_behind_it() -> None:

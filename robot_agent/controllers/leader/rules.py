@@ -23,7 +23,7 @@ from robot_agent.controllers.leader.tactics.alternating import (
     pick_creep,
     pick_gather,
 )
-from robot_agent.controllers.leader.tactics.rear import pick_rear
+from robot_agent.controllers.leader.tactics.rear import scan_rear
 from robot_agent.controllers.leader.tick import Tick
 
 Tactic = Callable[[Tick], Pick | None]
@@ -41,11 +41,17 @@ def rear_fill(t: Tick) -> Pick | None:
     """The pusher stands with a side free and that side's row ends ahead of
     it: the other row's tail goes to a point beside the pusher (or the row's
     own rearmost guider falls back). Ordered once both sides are guarded, or
-    at the path's end."""
+    at the path's end. Its search takes the tick's budget and goes on over
+    the next ticks where that runs out; the leader holds meanwhile (no E1L)."""
     if t.mode != STOP_S or t.want_rear is None or t.push_last is None or t.rear_busy:
         return None
     side = t.want_rear
-    p = pick_rear(t.rows, t.est, side, t.push_last, t.x, t.y, t.gamma, t.smap, t.g, t.keep())
+    prior = t.s.rear_scan
+    start = prior[1] if prior is not None and prior[0] == int(side) else 0
+    p, resume = scan_rear(t.rows, t.est, side, t.push_last, t.x, t.y, t.gamma, t.smap, t.g,
+                          t.keep(), t.budget, start)
+    if resume is not None:
+        t.rear_scan = (int(side), resume)
     if p is None or p.guider in t.unheard:
         return None
     from_behind = p.style == side.style

@@ -111,6 +111,9 @@ class LeaderState:
     """The row (1, 2) stepping up a slot at a time (row creep), 0 for none."""
     scans: tuple[SideScan, SideScan] = (SideScan(), SideScan())
     """Each side's search for a guider (:func:`tick.sense_sides`)."""
+    rear_scan: tuple[int, int] | None = None
+    """A rear fill's search still under way: the side (1, 2) and the lane
+    it goes on from (:func:`tactics.rear.scan_rear`)."""
     grid_ready: bool = False
     """The map's clearance grid for routed lanes is computed (the tick after
     the plan's: each costs a few ms, too much for one step)."""

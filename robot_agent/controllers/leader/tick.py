@@ -81,6 +81,9 @@ class Tick:
     it (:func:`search_side`)."""
     budget: Budget = field(default_factory=Budget)
     """The work left this tick for choosing guiders (the firmware budget)."""
+    rear_scan: tuple[int, int] | None = None
+    """A rear fill's search the budget cut short this tick: its side and the
+    lane to go on from (the leader holds meanwhile)."""
     _graphs: tuple[RadioGraph, RadioGraph] | None = None
     _keep: frozenset[str] | None = None
 

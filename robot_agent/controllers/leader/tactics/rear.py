@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from typing import NamedTuple
 
 from robot_agent.controllers.formation import (
     Point,
@@ -14,8 +15,19 @@ from robot_agent.controllers.formation import (
 )
 from robot_agent.controllers.leader.lanes import lane_clear, robots_clear, route_lane
 from robot_agent.controllers.leader.state import RearPick
+from robot_agent.controllers.leader.tactics.shift import Budget
 from robot_agent.interfaces import StaticMap
 from robot_agent.params import Gains
+
+
+class _Option(NamedTuple):
+    """One lane a rear fill may take: the pick if the lane is clear, the
+    points to check (the guider, its legs, the target) and whether the
+    guiders standing must keep clear of it too."""
+
+    pick: RearPick
+    pts: list[Point]
+    robots: bool
 
 
 def pick_rear(rows: Rows, est: dict[str, Point],
@@ -40,20 +52,46 @@ def pick_rear(rows: Rows, est: dict[str, Point],
     coming in from ahead (rotation gamma + pi). Failing both, the guider
     of the other row nearest behind the pusher crosses the corridor
     behind it. Only taken from a row longer than row k by two or more,
-    and never its head."""
+    and never its head. With no limit on the work: :func:`scan_rear`
+    spreads it over ticks."""
+    return scan_rear(rows, est, side, push, x, y, gamma, smap, g, keep, Budget(1 << 30))[0]
+
+
+def scan_rear(rows: Rows, est: dict[str, Point], side: Side, push: Point, x: float, y: float,
+              gamma: float, smap: StaticMap | None, g: Gains, keep: frozenset[str],
+              budget: Budget, start: int = 0) -> tuple[RearPick | None, int | None]:
+    """:func:`pick_rear` within ``budget`` (a lane checked against the map
+    costs one; the first is checked even with none left, so that the search
+    ends although the sides' take the budget), from its ``start``-th lane on:
+    the pick, and where to go on from next tick if the budget ran out first
+    (None: every lane was tried)."""
+    need = g.r + g.lane_clear
+    body = 2 * g.r + 0.25 * g.eps
+    for n, opt in enumerate(_options(rows, est, side, push, x, y, gamma, g, keep)):
+        if n < start:
+            continue
+        if smap is None:
+            return opt.pick, None
+        if not budget.take() and n > start:  # one lane a tick at least
+            return None, n
+        if lane_clear(smap, opt.pts, need, 0.5 * g.r) \
+                and (not opt.robots or robots_clear(est, opt.pick.guider, opt.pts, body)):
+            return opt.pick, None
+    return None, None
+
+
+def _options(rows: Rows, est: dict[str, Point], side: Side, push: Point, x: float, y: float,
+             gamma: float, g: Gains, keep: frozenset[str]) -> Iterator[_Option]:
+    """Every lane :func:`pick_rear` tries, in its order."""
     theirs = [i for i in rows[side.other.index] if i in est]
     mine = [i for i in rows[side.index] if i in est]
-    if len(theirs) < 2 or len(theirs) - len(mine) < 2:
-        return fall_back(mine, est, side, push, x, y, gamma, smap, g, keep)
-    if theirs[-1] not in keep:  # a radio bridge stays
-        for ahead in _aheads(g):
-            pick = _tail_lane(rows, est, theirs, mine, side, push, ahead, x, y, gamma, smap, g)
-            if pick is not None:
-                return pick
-    pick = _cross_behind(theirs, est, side, push, x, y, gamma, smap, g, keep)
-    if pick is not None:
-        return pick
-    return fall_back(mine, est, side, push, x, y, gamma, smap, g, keep)
+    if len(theirs) >= 2 and len(theirs) - len(mine) >= 2:
+        if theirs[-1] not in keep:  # a radio bridge stays
+            for ahead in _aheads(g):
+                yield from _tail_lanes(rows, est, theirs, mine, side, push, ahead, x, y,
+                                       gamma, g)
+        yield from _cross_behind(theirs, est, side, push, x, y, gamma, g, keep)
+    yield from _fall_back(mine, est, side, push, x, y, gamma, g, keep)
 
 
 def _aheads(g: Gains) -> tuple[float, ...]:
@@ -63,17 +101,23 @@ def _aheads(g: Gains) -> tuple[float, ...]:
     return (0.0, 0.5 * off, off, -0.5 * off)
 
 
-def _tail_lane(rows: Rows, est: dict[str, Point], theirs: Sequence[str], mine: Sequence[str],
-               side: Side, push: Point, ahead: float, x: float, y: float, gamma: float,
-               smap: StaticMap | None, g: Gains) -> RearPick | None:
+def _option(gid: str, style: int, pts: list[Point], tgt: Point, robots: bool) -> _Option:
+    """The option of the lane through ``pts`` (the guider's position first) to ``tgt``."""
+    p0 = pts[0]
+    lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
+    return _Option(RearPick(gid, style, lane, tgt), [*pts, tgt], robots)
+
+
+def _tail_lanes(rows: Rows, est: dict[str, Point], theirs: Sequence[str], mine: Sequence[str],
+                side: Side, push: Point, ahead: float, x: float, y: float, gamma: float,
+                g: Gains) -> Iterator[_Option]:
     """The other row's tail (the last of ``theirs``) to the point ``ahead``
-    of the pusher on side k, by the first clear lane: round the back, up the
-    corridor behind the pusher, or round the leader's front."""
+    of the pusher on side k: round the back, up the corridor behind the
+    pusher, or round the leader's front."""
     gid = theirs[-1]
     off = 2 * g.r + g.eps
     width = 2 * g.r + g.s_desired
     along, lateral, pt = frame(x, y, gamma)
-    need = g.r + g.lane_clear
     sk = side.sign
     p0 = est[gid]
     backs = [along(est[i]) for r in (theirs, mine) for i in r[-1:]]
@@ -81,7 +125,6 @@ def _tail_lane(rows: Rows, est: dict[str, Point], theirs: Sequence[str], mine: S
     crossings = sorted({min(backs) - width, along(push) - width})
     ap = along(push)
     style_behind = side.style  # the formation on its left going to row 1's side
-    body = 2 * g.r + 0.25 * g.eps
     entry = corridor_entry(theirs, est, gid, gamma, side.other, off)
     cu = math.atan2(push[1] - entry[1], push[0] - entry[0])
     cx, cy = math.cos(cu), math.sin(cu)
@@ -89,39 +132,27 @@ def _tail_lane(rows: Rows, est: dict[str, Point], theirs: Sequence[str], mine: S
     for a_cross in crossings:
         if along(p0) < a_cross:
             continue
-        pts = [p0, pt(a_cross, lateral(p0)), pt(a_cross, lateral(tgt)),
-               pt(along(tgt) - width, lateral(tgt))]
-        if smap is None or (lane_clear(smap, [*pts, tgt], need, 0.5 * g.r)
-                            and robots_clear(est, gid, [*pts, tgt], body)):
-            lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
-            return RearPick(gid, style_behind, lane, tgt)
+        yield _option(gid, style_behind, [p0, pt(a_cross, lateral(p0)), pt(a_cross, lateral(tgt)),
+                                          pt(along(tgt) - width, lateral(tgt))], tgt, True)
     # up the empty corridor behind the pusher (an obstacle, or guiders
     # stranded behind one, close the way round the back)
     q = (tgt[0] - width * cx, tgt[1] - width * cy)
     t_c = (q[0] - entry[0]) * cx + (q[1] - entry[1]) * cy
     if t_c > 0:
         c = (entry[0] + t_c * cx, entry[1] + t_c * cy)
-        pts = [p0, entry, c, q]
-        if smap is None or (lane_clear(smap, [*pts, tgt], need, 0.5 * g.r)
-                            and robots_clear(est, gid, [*pts, tgt], body)):
-            lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
-            return RearPick(gid, style_behind, lane, tgt)
+        yield _option(gid, style_behind, [p0, entry, c, q], tgt, True)
     # from ahead: the other row's own lane round the leader's front
     style = -style_behind
     front = [(p0[0] + a, p0[1] + b)
              for a, b in route_lane(rows, est, gid, style, side, x, y, gamma, None, g)]
     lat_out = sk * (off + width)
-    pts = [p0, *front, pt(0.0, lat_out), pt(along(tgt) + width, lat_out),
-           pt(along(tgt) + width, lateral(tgt))]
-    if smap is None or lane_clear(smap, [*pts, tgt], need, 0.5 * g.r):
-        lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
-        return RearPick(gid, style, lane, tgt)
-    return None
+    yield _option(gid, style, [p0, *front, pt(0.0, lat_out), pt(along(tgt) + width, lat_out),
+                               pt(along(tgt) + width, lateral(tgt))], tgt, False)
 
 
 def _cross_behind(theirs: Sequence[str], est: dict[str, Point], side: Side, push: Point,
-                  x: float, y: float, gamma: float, smap: StaticMap | None, g: Gains,
-                  keep: frozenset[str]) -> RearPick | None:
+                  x: float, y: float, gamma: float, g: Gains, keep: frozenset[str]
+                  ) -> Iterator[_Option]:
     """No lane for the tail (an obstacle behind the formation and another
     ahead): a guider of the other row standing behind the pusher walls
     nothing there; the nearest one crosses the empty corridor behind the
@@ -129,8 +160,6 @@ def _cross_behind(theirs: Sequence[str], est: dict[str, Point], side: Side, push
     off = 2 * g.r + g.eps
     width = 2 * g.r + g.s_desired
     along, lateral, pt = frame(x, y, gamma)
-    need = g.r + g.lane_clear
-    body = 2 * g.r + 0.25 * g.eps
     sk = side.sign
     ap = along(push)
     behind = sorted((i for i in theirs[1:-1]
@@ -140,18 +169,12 @@ def _cross_behind(theirs: Sequence[str], est: dict[str, Point], side: Side, push
         p0 = est[gid]
         for ahead in _aheads(g):
             tgt = pt(ap + ahead, lateral(push) + sk * off)
-            pts = [p0, pt(along(p0), lateral(tgt)), pt(along(tgt) - width, lateral(tgt))]
-            if smap is None or (lane_clear(smap, [*pts, tgt], need, 0.5 * g.r)
-                                and robots_clear(est, gid, [*pts, tgt], body)):
-                lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
-                return RearPick(gid, side.style, lane, tgt)
-    return None
+            yield _option(gid, side.style, [p0, pt(along(p0), lateral(tgt)),
+                                            pt(along(tgt) - width, lateral(tgt))], tgt, True)
 
 
-def fall_back(mine: Sequence[str], est: dict[str, Point], side: Side, push: Point, x: float,
-              y: float, gamma: float, smap: StaticMap | None, g: Gains,
-              keep: frozenset[str] = frozenset()
-              ) -> RearPick | None:
+def _fall_back(mine: Sequence[str], est: dict[str, Point], side: Side, push: Point, x: float,
+               y: float, gamma: float, g: Gains, keep: frozenset[str]) -> Iterator[_Option]:
     """A rear fill from ``side``'s row itself: its rearmost guider standing ahead of
     the pusher (never the head) walks back along the row's line to a point
     beside the pusher, coming in from ahead.
@@ -162,21 +185,16 @@ def fall_back(mine: Sequence[str], est: dict[str, Point], side: Side, push: Poin
     off = 2 * g.r + g.eps
     width = 2 * g.r + g.s_desired
     along, lateral, pt = frame(x, y, gamma)
-    need = g.r + g.lane_clear
     sk = side.sign
-
     ap = along(push)
     fall = [i for i in mine[1:] if along(est[i]) > ap + off + width and i not in keep]
     if not fall:
-        return None
+        return
     gid = min(fall, key=lambda i: along(est[i]))
     p0 = est[gid]
     for ahead in (0.0, 0.5 * off, off, 1.5 * off):
         tgt = pt(ap + ahead, lateral(push) + sk * off)
         if along(p0) < along(tgt) + width:
-            break
-        pts = [p0, pt(along(tgt) + width, lateral(tgt))]
-        if smap is None or lane_clear(smap, [*pts, tgt], need, 0.5 * g.r):
-            lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
-            return RearPick(gid, side.other.style, lane, tgt)
-    return None
+            return
+        yield _option(gid, side.other.style, [p0, pt(along(tgt) + width, lateral(tgt))], tgt,
+                      False)
