@@ -26,7 +26,7 @@ SLOW = {"alternating-three", "alternating-three-small", "alternating-mirror",
         "triangle", "slanted-tip", "turn", "alternating-three-objects", "slanted",
         "three-objects-early", "alternating-square"}
 
-#: Each layout and its transport time (simulated s, the README's table),
+#: Each layout and its transport time (simulated s, as measured),
 #: the weight :func:`tests.scenarios._pool.prefetch` orders the runs by.
 NAMES = {
     "alternating-three": 564,

@@ -33,7 +33,7 @@ CASES = [
     ("paper-two-obstacles", ("G12", 40.0)),
     # e-puck sized: G1 is following in contact round row 1 at 30 s. 7 of the
     # 18 victims and times fail, 6 of them in row 2 (the box's side), whose
-    # 2 guiders left wall 0.17 m of the 0.2 m object chain (README).
+    # 2 guiders left wall 0.17 m of the 0.2 m object chain.
     ("paper-epuck-experiment", ("G1", 30.0)),
 ]
 

@@ -81,7 +81,8 @@ def _planner(smap: StaticMap, config: AgentConfig, g: Gains
     # guider or more of the slot (its face within 2r + eps + r/2 of the
     # path): bent 0.15 m or more towards a face farther out (0.31-0.35 m
     # off the axis), its rear object was left behind past the obstacle's
-    # end; not bent, those layouts went through (README, "Random layouts").
+    # end; not bent, those layouts went through (docs/history/
+    # 2026-12-17-readme-notebook.md, "Random layouts").
     three = len(config.object_radii) >= 3
     band = (g.r + 0.9 * g.s_max, (2.5 if three else 3.0) * g.r + g.eps)
     clear = big + g.plan_clear
@@ -99,7 +100,8 @@ def _planner(smap: StaticMap, config: AgentConfig, g: Gains
     # (0.92 m from the leader to the pusher) ramps back over its own
     # length, not the 0.5 m lead-in: bent across the obstacle's end by a
     # short ramp, its rear object rode out into the pocket beyond it.
-    # Two objects keep the short ramp (README, "Running next to obstacles").
+    # Two objects keep the short ramp (docs/history/
+    # 2026-12-17-readme-notebook.md, "Running next to obstacles").
     ramp = 2 * (2 * g.r + g.eps)
     tail = max(ramp, g.chain) if three else None
 
