@@ -472,6 +472,32 @@ def test_a_guider_taken_for_dead_and_heard_again_is_readopted() -> None:
     assert [(t.id, t.row, t.n) for t in s2.travellers] == [("G6", 1, 4)]
 
 
+def test_an_arrival_the_leader_sees_short_of_its_slot_is_modelled_where_it_stands() -> None:
+    # A head that lined up but stopped short of its slot (a box's corner in
+    # its way, random9670-06-gap): a lane later planned from the slot ran
+    # through the corner and the guider stood in it for good. Seen more than
+    # half a radius from the slot, it is modelled where the leader sees it;
+    # seen within that, at the slot (the model keeps its own numbers).
+    from robot_agent.controllers.formation import slot_map
+    from robot_agent.controllers.leader.health import Health, arrivals
+    from robot_agent.params import gains
+
+    cfg = config()
+    g = gains(cfg)
+    x, y = 5.28, 1.0
+    slot = slot_map(x, y, 0.0, 2, 2 * g.r + g.eps)
+    table = (radio.Entry("G6", radio.CODES["stop"], 2, 7, 0),)
+    for seen_at, want in (((slot[0] - 0.3, slot[1]), (slot[0] - 0.3, slot[1])),
+                          ((slot[0] - 0.3 * g.r, slot[1]), slot)):
+        h = Health((), set(), (("G1", "G2", "G3"), ("G4", "G5")), {},
+                   [Traveller("G6", 2, -1, "line", 7, 0.0, 0)])
+        d = math.hypot(seen_at[0] - x, seen_at[1] - y)
+        b = math.atan2(seen_at[1] - y, seen_at[0] - x)
+        arrivals(h, table, x, y, 0.0, g, (0.0, [Neighbour("G6", d, b)]))
+        assert h.rows[1][0] == "G6" and not h.travellers
+        assert math.hypot(h.est["G6"][0] - want[0], h.est["G6"][1] - want[1]) < 1e-9
+
+
 def test_a_leader_cut_off_from_its_rows_takes_nobody_for_dead() -> None:
     # Heard once, then silence from everybody (the leader ran out of its rows'
     # radio reach): their entries age together. That is no death: before,

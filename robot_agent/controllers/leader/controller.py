@@ -74,7 +74,7 @@ class LeaderController:
         g = cached_gains(config)
         table = radio.merge_gossip(s.gossip, percept.inbox, None, g.dead_ticks)
         h = health.assess(s, table, percept.tick, x, y, config.robot.comm_range, g)
-        health.arrivals(h, table, x, y, s.gamma, g)
+        health.arrivals(h, table, x, y, s.gamma, g, (th, percept.neighbours))
         seg, remaining, done, gamma = follow_path(s, x, y, g)
         t = Tick(s, percept, config, g, x, y, th, table, h, seg, remaining, done, gamma, s.mode,
                  scans=list(s.scans))

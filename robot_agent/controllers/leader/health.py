@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from robot_agent.controllers import radio
@@ -15,6 +15,7 @@ from robot_agent.controllers.formation import (
     slot_map,
 )
 from robot_agent.controllers.leader.state import LeaderState, Traveller
+from robot_agent.interfaces import Neighbour
 from robot_agent.params import Gains
 
 
@@ -108,12 +109,18 @@ def readopt(h: Health, rv: radio.Entry, s: LeaderState, tick: int, x: float, y: 
                                       s.phis[k], tick))
 
 
-def arrivals(h: Health, table: radio.Table, x: float, y: float, gamma: float, g: Gains
-             ) -> None:
+def arrivals(h: Health, table: radio.Table, x: float, y: float, gamma: float, g: Gains,
+             seen: tuple[float, Sequence[Neighbour]] | None = None) -> None:
     """Travellers whose gossip acknowledges their order and says ``stop`` are
     done: a lined-up head, a rear fill (its row's tail), a fill ahead (in the
     row by where it stands), or a re-adopted guider that stopped by itself
-    (its end of the row unknown: the tail). ``gamma``: the last tick's."""
+    (its end of the row unknown: the tail). ``gamma``: the last tick's.
+
+    Each is modelled where it was sent (its slot, its target, behind its
+    row's tail), unless the leader's range-and-bearing reading (``seen``:
+    its heading and readings) puts it more than half a radius from there: it stopped short (a box's
+    corner or a robot in its way), and a lane planned from the slot it never
+    reached would run through what stopped it."""
     off = 2 * g.r + g.eps
     est = h.est
     still: list[Traveller] = []
@@ -144,4 +151,22 @@ def arrivals(h: Health, table: radio.Table, x: float, y: float, gamma: float, g:
             mine = (t.id,) + tuple(i for i in rows[k] if i != t.id)
             est[t.id] = slot_map(x, y, gamma, t.row, off)
         h.rows = (mine, others) if k == 0 else (others, mine)
+        _as_seen(est, t.id, x, y, seen, 0.5 * g.r)
     h.travellers = still
+
+
+def _as_seen(est: dict[str, Point], gid: str, x: float, y: float,
+             seen: tuple[float, Sequence[Neighbour]] | None, tol: float) -> None:
+    """``gid`` where the leader at (x, y) sees it, if that is farther than
+    ``tol`` from its model."""
+    m = est.get(gid)
+    if seen is None or m is None:
+        return
+    th, nbrs = seen
+    for nb in nbrs:
+        if nb.id == gid:
+            p = (x + nb.distance * math.cos(th + nb.bearing),
+                 y + nb.distance * math.sin(th + nb.bearing))
+            if math.hypot(p[0] - m[0], p[1] - m[1]) > tol:
+                est[gid] = p
+            return
