@@ -9,19 +9,22 @@ controller step in CPU time (which the machine's other load leaves alone);
 the totals give the success rate (success with no escape and no contact),
 the worst step over the battery, and, for files
 written with ``swarm layouts --mirror``, how many layout/mirror pairs differ in
-outcome. A file that does not load is a row of its own, not a crash.
-Exit status 0 when every file ran, 2 when none could be loaded.
+outcome. A file that does not load is a row of its own, not a crash, and
+so is a run that fails (raises, or loses its worker). Runs go to the Dask
+engine (``swarm_tools.engine``: local worker processes, or ``--scheduler``'s).
+Exit status 0 when every file that loads ran, 1 when a run failed, 2 when
+none could be loaded.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import multiprocessing
-import os
 import sys
 from pathlib import Path
 from typing import Any
+
+from swarm_tools.engine import add_engine_arguments
 
 
 def register(sub: Any) -> None:
@@ -30,7 +33,7 @@ def register(sub: Any) -> None:
     p.add_argument("files", nargs="+", help="scenario files (or built-in names)")
     p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                    help="an override applied to every run")
-    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="worker processes")
+    add_engine_arguments(p)
     p.add_argument("--json", action="store_true", help="print the rows as JSON, last line")
     p.add_argument("--rows", metavar="FILE",
                    help="append each run's row to FILE (JSON lines) as it ends: an "
@@ -39,20 +42,19 @@ def register(sub: Any) -> None:
     p.set_defaults(func=cmd_battery)
 
 
-def run_one(job: tuple[str, dict[str, object]]) -> dict[str, Any]:
-    """One file in a worker: load, run inproc, keep the outcome and the step timing."""
-    from world_server.loop import run_inproc
-    from world_server.scenario import ScenarioError, load_scenario
-
-    name, overrides = job
-    row: dict[str, Any] = {"file": name, "name": Path(name).stem}
-    try:
-        scenario = load_scenario(name, overrides=overrides)
-    except (ScenarioError, OSError) as exc:
-        return {**row, "invalid": str(exc)}
-    s = run_inproc(scenario)
+def battery_row(row: dict[str, Any]) -> dict[str, Any]:
+    """An engine row as the battery's: the outcome and the step timing, or
+    ``invalid`` (the file does not load) or ``failed`` (the run raised or lost
+    its worker) with the reason."""
+    name = row["spec"]["scenario"]
+    out: dict[str, Any] = {"file": name, "name": Path(name).stem}
+    if row["status"] == "invalid":
+        return {**out, "invalid": row["reason"]}
+    if row["status"] != "ran":
+        return {**out, "failed": row["reason"]}
+    s = row["summary"]
     return {
-        **row,
+        **out,
         "success": s["success"],
         "clean": bool(s["success"] and not s["escaped"] and s["robot_obstacle_contacts"] == 0),
         "reason": s["reason"],
@@ -66,9 +68,13 @@ def run_one(job: tuple[str, dict[str, object]]) -> dict[str, Any]:
     }
 
 
+def _ran(row: dict[str, Any]) -> bool:
+    return "invalid" not in row and "failed" not in row
+
+
 def mirror_pairs(rows: list[dict[str, Any]]) -> list[tuple[str, bool, bool]]:
     """(name, clean, mirror clean) for every NAME with a NAME-mirror beside it."""
-    by_name = {r["name"]: r for r in rows if "invalid" not in r}
+    by_name = {r["name"]: r for r in rows if _ran(r)}
     return [(name, bool(r["clean"]), bool(by_name[name + "-mirror"]["clean"]))
             for name, r in sorted(by_name.items()) if name + "-mirror" in by_name]
 
@@ -87,9 +93,10 @@ def print_table(rows: list[dict[str, Any]]) -> None:
     print(f"{'scenario':<{width}}  {'ok':>3}  {'time s':>8}  {'esc':>3}  {'cont':>4}  "
           f"{'cpu ms':>7}  outcome")
     for r in rows:
-        if "invalid" in r:
+        if not _ran(r):
+            what = f"invalid: {r['invalid']}" if "invalid" in r else f"failed: {r['failed']}"
             print(f"{r['name']:<{width}}  {'-':>3}  {'-':>8}  {'-':>3}  {'-':>4}  {'-':>7}  "
-                  f"invalid: {r['invalid']}")
+                  + what)
             continue
         ok = "yes" if r["clean"] else "no"
         t = f"{r['time_s']:.1f}" if r["success"] else "-"
@@ -101,11 +108,14 @@ def print_table(rows: list[dict[str, Any]]) -> None:
 
 
 def print_totals(rows: list[dict[str, Any]]) -> None:
-    ran = [r for r in rows if "invalid" not in r]
+    ran = [r for r in rows if _ran(r)]
     clean = [r for r in ran if r["clean"]]
     print(f"\nclean successes: {len(clean)} of {len(ran)}"
           + (f" ({100.0 * len(clean) / len(ran):.1f} %)" if ran else ""))
     failed = [r["name"] for r in ran if not r["clean"]]
+    lost = [r["name"] for r in rows if "failed" in r]
+    if lost:
+        print("could not run (see the table): " + ", ".join(lost))
     if failed:
         print("not clean: " + ", ".join(failed))
     pairs = mirror_pairs(rows)
@@ -120,7 +130,7 @@ def print_totals(rows: list[dict[str, Any]]) -> None:
 
 
 def cmd_battery(args: argparse.Namespace) -> int:
-    from swarm_tools.progress import CountProgress
+    from swarm_tools.engine import Engine, EngineError, RunSpec, plan
     from swarm_tools.run import parse_overrides
 
     from world_server.scenario import ScenarioError
@@ -130,28 +140,28 @@ def cmd_battery(args: argparse.Namespace) -> int:
     except ScenarioError as exc:
         print(f"swarm battery: {exc}", file=sys.stderr)
         return 2
-    jobs = [(f, fixed) for f in args.files]
-    ctx = multiprocessing.get_context("spawn")  # a worker must not inherit this process
-    rows: list[dict[str, Any]] = []
     try:
         sink = open(args.rows, "a", encoding="utf-8") if args.rows else None  # noqa: SIM115
     except OSError as exc:
         print(f"swarm battery: --rows {args.rows}: {exc.strerror}", file=sys.stderr)
         return 2
+
+    def keep(row: dict[str, Any]) -> None:
+        if sink is not None:
+            sink.write(json.dumps(battery_row(row)) + "\n")
+            sink.flush()
+
+    specs = [RunSpec(f, fixed) for f in args.files]
     try:
-        with (ctx.Pool(max(1, min(args.jobs, len(jobs)))) as pool,
-              CountProgress(len(jobs), "battery: runs", quiet=args.quiet) as progress):
-            for row in pool.imap_unordered(run_one, jobs, chunksize=1):
-                rows.append(row)
-                if sink is not None:
-                    sink.write(json.dumps(row) + "\n")
-                    sink.flush()
-                progress.advance()
+        with Engine(args.scheduler, args.jobs, quiet=args.quiet) as engine:
+            rows = [battery_row(r) for r in engine.run(plan(specs), on_row=keep,
+                                                        what="battery: runs")]
+    except EngineError as exc:
+        print(f"swarm battery: {exc}", file=sys.stderr)
+        return 2
     finally:
         if sink is not None:
             sink.close()
-    order = {f: i for i, f in enumerate(args.files)}
-    rows.sort(key=lambda r: order[r["file"]])
     if all("invalid" in r for r in rows):
         for r in rows:
             print(f"swarm battery: {r['invalid']}", file=sys.stderr)
@@ -160,4 +170,4 @@ def cmd_battery(args: argparse.Namespace) -> int:
     print_totals(rows)
     if args.json:
         print(json.dumps(rows))
-    return 0
+    return 1 if any("failed" in r for r in rows) else 0

@@ -410,3 +410,12 @@ class Engine:
             unfinished = [f for f in futures if not f.done()]
             if unfinished:
                 client.cancel(unfinished)
+
+
+def add_engine_arguments(p: Any) -> None:
+    """``--jobs`` and ``--scheduler``: the flags of every command that runs on the engine."""
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                   help="local worker processes (default: one per core; not with --scheduler)")
+    p.add_argument("--scheduler", metavar="ADDR",
+                   help="run on the Dask cluster of this scheduler (tcp://HOST:8786) instead "
+                        "of a local one; its workers need this checkout installed")

@@ -6,8 +6,10 @@
 
 Each value (a TOML value: a number, a list, a quoted string) replaces the
 field before validation; a value that makes the scenario invalid is a row of
-its own, not a crash. Runs go to a pool of spawned worker processes (one per
-core by default), each in inproc mode with no record, and the table lists
+its own, not a crash, and so is a run that fails (raises, or loses its
+worker). Runs go to the Dask engine (``swarm_tools.engine``: a local cluster
+of worker processes, one per core by default, or ``--scheduler``'s), each in
+inproc mode with no record, and the table lists
 success, transport time (simulated seconds to eq. (2)), escapes and
 robot-obstacle contacts per value.
 """
@@ -16,11 +18,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import multiprocessing
-import os
 import sys
 import tomllib
 from typing import Any
+
+from swarm_tools.engine import add_engine_arguments
 
 from world_server.scenario import ScenarioError
 
@@ -38,7 +40,7 @@ def register(sub: Any) -> None:
                    help="run each value with seeds 0..K-1 (default 1: the scenario's seed)")
     p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                    help="a fixed override applied to every run")
-    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="worker processes")
+    add_engine_arguments(p)
     p.add_argument("--json", action="store_true", help="print the rows as JSON, last line")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=cmd_sweep)
@@ -69,19 +71,16 @@ def values_from_args(args: argparse.Namespace) -> list[object]:
     return values
 
 
-def run_one(job: tuple[str, dict[str, object]]) -> dict[str, Any]:
-    """One sweep point in a worker: load with overrides, run inproc, keep the outcome."""
-    from world_server.loop import run_inproc
-    from world_server.scenario import load_scenario
-
-    name, overrides = job
-    try:
-        scenario = load_scenario(name, overrides=overrides)
-    except ScenarioError as exc:
-        return {"overrides": overrides, "invalid": str(exc)}
-    s = run_inproc(scenario)
+def sweep_row(row: dict[str, Any]) -> dict[str, Any]:
+    """An engine row as the sweep's: the outcome, ``invalid`` or ``failed`` with the reason."""
+    ov = {**row["spec"]["overrides"]}
+    if row["status"] == "invalid":
+        return {"overrides": ov, "invalid": row["reason"]}
+    if row["status"] != "ran":
+        return {"overrides": ov, "failed": row["reason"]}
+    s = row["summary"]
     return {
-        "overrides": overrides,
+        "overrides": ov,
         "success": s["success"],
         "reason": s["reason"],
         "time_s": s["sim_time_s"],
@@ -93,6 +92,7 @@ def run_one(job: tuple[str, dict[str, object]]) -> dict[str, Any]:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    from swarm_tools.engine import Engine, EngineError, RunSpec, plan
     from swarm_tools.run import parse_overrides
 
     try:
@@ -104,39 +104,47 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     except ScenarioError as exc:
         print(f"swarm sweep: {exc}", file=sys.stderr)
         return 2
-    jobs = []
+    specs = []
     for v in values:
         for seed in range(args.seeds) if args.seeds > 1 else [None]:
             ov = {**fixed, args.field: v}
             if seed is not None:
                 ov["seed"] = seed
-            jobs.append((args.scenario, ov))
-    # Spawned, not forked: a worker must not inherit this process's state.
-    ctx = multiprocessing.get_context("spawn")
-    from swarm_tools.progress import CountProgress
-
-    rows = []
-    with (ctx.Pool(max(1, min(args.jobs, len(jobs)))) as pool,
-          CountProgress(len(jobs), f"sweep {args.field}: runs", quiet=args.quiet) as progress):
-        for row in pool.imap(run_one, jobs, chunksize=1):
-            rows.append(row)
-            progress.advance()
+            specs.append(RunSpec(args.scenario, ov))
+    try:
+        with Engine(args.scheduler, args.jobs, quiet=args.quiet) as engine:
+            rows = [sweep_row(r) for r in engine.run(plan(specs), what=f"sweep {args.field}: runs")]
+    except EngineError as exc:
+        print(f"swarm sweep: {exc}", file=sys.stderr)
+        return 2
     invalid_all = all("invalid" in r for r in rows)
     if invalid_all:
         print(f"swarm sweep: {rows[0]['invalid']}", file=sys.stderr)
         return 2
+    print_sweep(rows, args.field)
+    if args.json:
+        print(json.dumps(rows))
+    return 0
+
+
+def print_sweep(rows: list[dict[str, Any]], field: str) -> None:
+    """The sweep's table, a row per run, and for a guider count the fewest that succeed."""
     # the seed column, unless the seed is the swept field itself
-    seed_col = args.field != "seed"
+    seed_col = field != "seed"
     head = f"{'seed':>4}  " if seed_col else ""
-    print(f"{args.field:>24}  {head}{'ok':>3}  {'time s':>8}  {'escaped':>7}  "
+    print(f"{field:>24}  {head}{'ok':>3}  {'time s':>8}  {'escaped':>7}  "
           f"{'contacts':>8}  outcome")
     for r in rows:
         ov = r["overrides"]
-        v = json.dumps(ov[args.field])
+        v = json.dumps(ov[field])
         seed_txt = f"{str(ov.get('seed', '-')):>4}  " if seed_col else ""
         if "invalid" in r:
             print(f"{v:>24}  {seed_txt}{'-':>3}  {'-':>8}  {'-':>7}  {'-':>8}  "
                   f"invalid: {r['invalid'].split(': ', 2)[-1]}")
+            continue
+        if "failed" in r:
+            print(f"{v:>24}  {seed_txt}{'-':>3}  {'-':>8}  {'-':>7}  {'-':>8}  "
+                  f"failed: {r['failed']}")
             continue
         ok = "yes" if r["success"] else "no"
         t = f"{r['time_s']:.1f}" if r["success"] else "-"
@@ -144,9 +152,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print(f"{v:>24}  {seed_txt}{ok:>3}  {t:>8}  {str(r['escaped']):>7}  "
               f"{r['contacts']:>8}  {r['reason']} (to goal: {dist} m)")
     good = [r for r in rows if r.get("success") and not r.get("escaped")]
-    if good and args.field == "formation.guiders":
-        fewest = min(r["overrides"][args.field] for r in good)
+    if good and field == "formation.guiders":
+        fewest = min(r["overrides"][field] for r in good)
         print(f"fewest guiders that succeed without an escape: {fewest}")
-    if args.json:
-        print(json.dumps(rows))
-    return 0
