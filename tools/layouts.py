@@ -37,6 +37,7 @@ import argparse
 import math
 import random
 import sys
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, cast
@@ -274,12 +275,42 @@ def _draw(rnd: random.Random, seed: int, i: int, kinds: tuple[str, ...]) -> Layo
     return None
 
 
-def cmd_layouts(args: argparse.Namespace) -> int:
-    kinds = tuple(k.strip() for k in args.kinds.split(",") if k.strip())
+class LayoutError(Exception):
+    """No layout the loader accepts (a generator bug) or an unknown kind: one line."""
+
+
+def parse_kinds(text: str | Sequence[str]) -> tuple[str, ...]:
+    """Kinds from ``"one,alt"`` or a list; LayoutError names an unknown one."""
+    items = text.split(",") if isinstance(text, str) else list(text)
+    kinds = tuple(str(k).strip() for k in items if str(k).strip())
     unknown = [k for k in kinds if k not in KINDS]
     if unknown or not kinds:
-        print(f"swarm layouts: --kinds: unknown kind {unknown[0] if unknown else '(none)'!r}; "
-              f"choose from {', '.join(KINDS)}", file=sys.stderr)
+        raise LayoutError(f"unknown kind {unknown[0] if unknown else '(none)'!r}; "
+                          f"choose from {', '.join(KINDS)}")
+    return kinds
+
+
+def generate(seed: int, count: int, kinds: tuple[str, ...] = KINDS, mirrored: bool = False,
+             on_drawn: Callable[[], None] | None = None) -> list[Layout]:
+    """``count`` seeded layouts (each followed by its mirror image with
+    ``mirrored``), every one accepted by the loader; what ``swarm layouts`` writes."""
+    rnd = random.Random(seed)
+    out: list[Layout] = []
+    for i in range(count):
+        lay = _draw(rnd, seed, i, kinds)
+        if lay is None:
+            raise LayoutError(f"no valid layout number {i} in {_DRAWS} draws")
+        out.extend((lay, mirror(lay)) if mirrored else (lay,))
+        if on_drawn is not None:
+            on_drawn()
+    return out
+
+
+def cmd_layouts(args: argparse.Namespace) -> int:
+    try:
+        kinds = parse_kinds(args.kinds)
+    except LayoutError as exc:
+        print(f"swarm layouts: --kinds: {exc}", file=sys.stderr)
         return 2
     if args.count < 1:
         print("swarm layouts: --count must be at least 1", file=sys.stderr)
@@ -290,26 +321,20 @@ def cmd_layouts(args: argparse.Namespace) -> int:
         return 2
     from swarm_tools.progress import CountProgress
 
-    rnd = random.Random(args.seed)
-    files = []
     with CountProgress(args.count, "layouts: drawn and validated", quiet=args.quiet) as progress:
-        for i in range(args.count):
-            lay = _draw(rnd, args.seed, i, kinds)
-            if lay is None:  # a generator bug: say so, write nothing
-                print(f"swarm layouts: no valid layout number {i} in {_DRAWS} draws; nothing "
-                      "written", file=sys.stderr)
-                return 2
-            for one in (lay, mirror(lay)) if args.mirror else (lay,):
-                path = out / f"{one.name}.toml"
-                if path.exists():
-                    print(f"swarm layouts: {path} exists; nothing written (choose another "
-                          "directory or seed)", file=sys.stderr)
-                    return 2
-                files.append((path, render(one)))
-            progress.advance()
+        try:
+            drawn = generate(args.seed, args.count, kinds, args.mirror, progress.advance)
+        except LayoutError as exc:  # a generator bug: say so, write nothing
+            print(f"swarm layouts: {exc}; nothing written", file=sys.stderr)
+            return 2
+    files = [(out / f"{lay.name}.toml", render(lay)) for lay in drawn]
+    for path, _ in files:
+        if path.exists():
+            print(f"swarm layouts: {path} exists; nothing written (choose another "
+                  "directory or seed)", file=sys.stderr)
+            return 2
     out.mkdir(parents=True, exist_ok=True)
     for path, text in files:
         path.write_text(text)
     print("\n".join(str(p) for p, _ in files))
     return 0
-
