@@ -18,6 +18,7 @@ SUBCOMMAND_MODULES = (
     "bench",
     "sweep",
     "battery",
+    "report",
     "plot",
     "frames",
     "animate",
