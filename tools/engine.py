@@ -345,8 +345,12 @@ class Engine:
             return self._client
         n = max(1, min(self.jobs or os.cpu_count() or 1, want))
         with dask.config.set({"distributed.scheduler.allowed-failures": LOCAL_ALLOWED_FAILURES}):
-            self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                         dashboard_address=None, silence_logs=logging.ERROR)
+            # No dashboard; the scheduler's health endpoint on any free loopback port,
+            # not on 8787, which another cluster may hold.
+            self._cluster = LocalCluster(
+                n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
+                silence_logs=logging.ERROR)
         self._client = Client(self._cluster)
         return self._client
 
