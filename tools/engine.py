@@ -391,8 +391,8 @@ class Engine:
         from swarm_tools.progress import CountProgress
 
         client = self.client(len(jobs))
-        self._say(f"{what}: {known} known (invalid or cached), {len(jobs)} to run on "
-                  f"{self.workers()} workers")
+        self._say(f"{what}: {len(jobs)} to run on {self.workers()} workers"
+                  + (f" ({known} invalid or cached)" if known else ""))
         tag = uuid.uuid4().hex[:8]
         futures = {client.submit(task, job.payload, key=f"swarm-run-{key[:16]}-{tag}",
                                  pure=False): key for key, job in jobs.items()}
