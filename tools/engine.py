@@ -34,6 +34,7 @@ import hashlib
 import json
 import logging
 import os
+import signal
 import sys
 import tempfile
 import traceback
@@ -295,6 +296,14 @@ def _outcome(future: Any) -> dict[str, Any]:
     return out
 
 
+def dask_setup(worker: Any) -> None:
+    """The local cluster's workers load this module first (Dask's ``preload``): a
+    Ctrl-C in the terminal reaches them too, and it is the client's to handle
+    (it stops, keeps what ended, and closes the cluster); a worker that took it
+    would die mid-run with a traceback per process."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 class Engine:
     """Runs planned jobs on Dask: an embedded ``LocalCluster`` (``jobs`` worker
     processes, default one per core, one thread each) or the cluster of
@@ -344,13 +353,17 @@ class Engine:
                 self._say(f"waiting for a worker to join {self.scheduler}")
             return self._client
         n = max(1, min(self.jobs or os.cpu_count() or 1, want))
-        with dask.config.set({"distributed.scheduler.allowed-failures": LOCAL_ALLOWED_FAILURES}):
-            # No dashboard; the scheduler's health endpoint on any free loopback port,
-            # not on 8787, which another cluster may hold.
-            self._cluster = LocalCluster(
-                n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
-                silence_logs=logging.ERROR)
+        config = {"distributed.scheduler.allowed-failures": LOCAL_ALLOWED_FAILURES}
+        try:
+            with dask.config.set(config):
+                # No dashboard; the scheduler's health endpoint on any free loopback
+                # port, not on 8787, which another cluster may hold.
+                self._cluster = LocalCluster(
+                    n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                    scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
+                    preload=[__name__], silence_logs=logging.ERROR)
+        except (OSError, RuntimeError, TimeoutError) as exc:
+            raise EngineError(f"cannot start a local cluster of {n} workers: {exc}") from None
         self._client = Client(self._cluster)
         return self._client
 

@@ -130,6 +130,11 @@ def cmd_report(args: argparse.Namespace) -> int:
             rows = engine.run(planned, cache=cache, what=f"report {battery.name}: runs")
     except EngineError as exc:
         return _fail(str(exc))
+    except KeyboardInterrupt:
+        if cache is not None:
+            print(f"swarm report: interrupted; the runs that ended are in {cache.root}: the "
+                  "same command goes on from there", file=sys.stderr)
+        return 130
     table = [report_row(run, row) for run, row in zip(battery.runs, rows, strict=True)]
     page = write_outputs(battery, table, out, f"swarm report {args.battery}", code)
     cached = sum(1 for r in rows if r.get("cached"))
