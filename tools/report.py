@@ -122,10 +122,15 @@ def cmd_report(args: argparse.Namespace) -> int:
     problem = _usage_problem(battery, planned)
     if problem:
         return _fail(problem)
+    cache: RunCache | None = None
     try:
         cache = None if args.no_cache else RunCache(args.cache or default_cache_dir())
         if args.dry_run:
             return _dry_run(battery, planned, cache)
+        try:
+            (out / "results").mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            return _fail(f"--out {out}: {exc.strerror or exc}")
         with Engine(args.scheduler, args.jobs, quiet=args.quiet) as engine:
             rows = engine.run(planned, cache=cache, what=f"report {battery.name}: runs")
     except EngineError as exc:
@@ -136,7 +141,10 @@ def cmd_report(args: argparse.Namespace) -> int:
                   "same command goes on from there", file=sys.stderr)
         return 130
     table = [report_row(run, row) for run, row in zip(battery.runs, rows, strict=True)]
-    page = write_outputs(battery, table, out, f"swarm report {args.battery}", code)
+    try:
+        page = write_outputs(battery, table, out, f"swarm report {args.battery}", code)
+    except OSError as exc:
+        return _fail(f"--out {out}: cannot write the results ({exc}); the runs are cached")
     cached = sum(1 for r in rows if r.get("cached"))
     invalid = sum(1 for r in rows if r["status"] == "invalid")
     failed = [r for r in table if r["status"] in ("error", "lost")]
