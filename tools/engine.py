@@ -431,7 +431,7 @@ class Engine:
 
 def add_engine_arguments(p: Any) -> None:
     """``--jobs`` and ``--scheduler``: the flags of every command that runs on the engine."""
-    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, metavar="N",
                    help="local worker processes (default: one per core; not with --scheduler)")
     p.add_argument("--scheduler", metavar="ADDR",
                    help="run on the Dask cluster of this scheduler (tcp://HOST:8786) instead "

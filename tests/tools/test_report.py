@@ -212,3 +212,30 @@ def test_a_separate_scheduler_and_workers_give_the_local_clusters_table(
     hashes = [r["trajectory_sha256"] for r in rows[0]]
     assert hashes == [r["trajectory_sha256"] for r in rows[1]]  # to the bit
     assert len(set(hashes)) == 4  # seeds 0 and 1 drew different noise
+
+
+def test_the_page_groups_replicates_and_keeps_failed_runs_apart() -> None:
+    from swarm_tools.batteryfile import Battery
+    from swarm_tools.results import results_markdown
+
+    def row(seed: int, ok: bool, t: float, h: str, **more: object) -> dict[str, object]:
+        return {"block": "b", "scenario": "s", "case": "s", "method": "eoh2022", "seed": seed,
+                "params": {"faults.radio_loss": 0.1}, "key": h, "status": "ran",
+                "success": ok, "outcome": "success" if ok else "max_time", "time_s": t,
+                "escaped": not ok, "contacts": 2, "distances": [0.1 if ok else 1.5],
+                "trajectory_sha256": h, "worst_step_cpu_ms": 1.5 + seed,
+                "worst_step_ms": 3.0, **more}
+
+    rows = [row(0, True, 10.0, "a"), row(1, True, 20.0, "b"), row(2, False, 99.0, "b"),
+            {**row(3, False, 0.0, "c"), "status": "lost", "reason": "its worker died"}]
+    battery = Battery(name="t", description="", source="t.toml", blocks=("b",),
+                      fixed={"b": {"max_time": 99.0}}, runs=())
+    page = results_markdown(battery, rows, "swarm report t.toml", "code", {})
+    line = "| s | 0.1 | eoh2022 | 3 | 2 | 67 % | 21-94 % | 15.0 | 20.0 | 1 | 6 | 2 | 1 |"
+    assert line in page
+    assert "With `max_time = 99`." in page
+    assert "- s, seed 2, eoh2022, faults.radio_loss = 0.1: max_time (to goal: 1.50 m)" in page
+    assert "- b: s, seed 3, eoh2022: lost: its worker died" in page
+    before, timing = page.split(TIMING_HEADING)
+    assert "3.50" not in before  # timing stays in its own section
+    assert "| b | s | eoh2022 | 3.50 | 3.00 |" in timing
