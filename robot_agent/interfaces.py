@@ -25,6 +25,37 @@ Payload = Mapping[str, Any]
 
 ROLES = ("leader", "pusher", "guider")
 
+#: The transport methods a run may use (the scenario's optional ``method``).
+#: ``eoh2022`` is the paper's; the others are the baselines it is measured
+#: against (``docs/baselines.md``): caging (Pereira, Campos and Kumar 2004),
+#: occlusion-based pushing (Chen et al. 2015) and the paper's own predecessor,
+#: the cyclic shift without obstacles (Eoh et al. 2017, as section III of the
+#: paper describes it).
+METHODS = ("eoh2022", "caging", "occlusion", "cyclic-shift")
+DEFAULT_METHOD = "eoh2022"
+
+#: What each method's robots sense beyond the range ring, the range-and-bearing
+#: board, the compass, odometry and the radio, which every robot has:
+#:
+#: * ``leader_pose``, ``leader_map``: the leader's own pose
+#:   (:attr:`SensePacket.pose`) and the static map (:attr:`AgentConfig.static_map`),
+#:   the path-planning leader of the paper's section II-A (and of its predecessor);
+#: * ``goal_bearing``: a goal beacon's bearing (:attr:`SensePacket.goal_bearing`);
+#: * ``objects``: each object's range and bearing within ``neighbour_range``
+#:   (:attr:`SensePacket.objects`).
+#:
+#: Caging's robots know where the object is relative to them and which way the
+#: goal lies (Pereira et al.: potential fields towards the object and the
+#: goal); occlusion pushing's see the object and a goal beacon (Chen et al.: a
+#: camera that tells whether the object hides the goal). Neither has a leader
+#: with a map. Nothing else crosses the seam.
+METHOD_PRIORS: Mapping[str, frozenset[str]] = {
+    "eoh2022": frozenset({"leader_pose", "leader_map"}),
+    "cyclic-shift": frozenset({"leader_pose", "leader_map"}),
+    "caging": frozenset({"goal_bearing", "objects"}),
+    "occlusion": frozenset({"goal_bearing", "objects"}),
+}
+
 
 class Neighbour(NamedTuple):
     """One range-and-bearing reading of another robot (like the e-puck range & bearing board).
@@ -39,6 +70,22 @@ class Neighbour(NamedTuple):
     """Centre-to-centre distance, m."""
     bearing: float
     """Direction of the other robot's centre in this robot's frame, rad, in (-pi, pi]."""
+
+
+class ObjectSighting(NamedTuple):
+    """One object seen by a method's object sensor (``METHOD_PRIORS``: ``objects``).
+
+    Like :class:`Neighbour`, but of an object: a camera that picks out each
+    object (colour-coded, as Chen et al.'s and most caging setups do). Its
+    size is the robot's prior (``AgentConfig.object_radii``, by the id's
+    number: ``O1`` is index 0)."""
+
+    id: str
+    """The object's id (``O1``, ``O2``...)."""
+    distance: float
+    """Centre-to-centre distance, m (the object's surface is ``radius`` nearer)."""
+    bearing: float
+    """Direction of the object's centre in this robot's frame, rad, in (-pi, pi]."""
 
 
 class Message(NamedTuple):
@@ -88,6 +135,16 @@ class SensePacket:
     pose: Pose | None = None
     """Own pose in the map frame, from a localization system. Only the leader
     gets it (the paper's path-planning leader); ``None`` for everyone else."""
+    goal_bearing: float | None = None
+    """Bearing of the goal beacon (p_GOAL) in this robot's frame, rad, in
+    (-pi, pi], seen from anywhere in the arena, through obstacles: a light or
+    radio beacon at the goal. Only for methods whose paper assumes it
+    (``METHOD_PRIORS``: caging, occlusion); ``None`` otherwise."""
+    objects: tuple[ObjectSighting, ...] | None = None
+    """Objects whose centre is within ``neighbour_range`` of this robot's
+    centre, in id order (``()``: none in view). Only for methods whose paper
+    assumes an object sensor (``METHOD_PRIORS``: caging, occlusion); ``None``
+    (no such sensor) otherwise."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -193,6 +250,9 @@ class AgentConfig:
     """Only the leader gets the map."""
     gains: Mapping[str, float] | None = None
     """Optional overrides of controller gains by name (see ``robot_agent.params``)."""
+    method: str = DEFAULT_METHOD
+    """The run's transport method (:data:`METHODS`): which controller every
+    robot runs (``robot_agent.controllers.controller_for``)."""
 
     def member(self, robot_id: str) -> TeamMember:
         for m in self.team:

@@ -36,7 +36,7 @@ def load_controller(spec: str | None, config: AgentConfig) -> Controller[Any]:
     if spec is None:
         from robot_agent.controllers import controller_for
 
-        return controller_for(config.role)
+        return controller_for(config.role, config.method)
     target, _, name = spec.partition(":")
     if not name:
         raise ValueError(f"--controller {spec!r}: expected MODULE:NAME or FILE.py:NAME")

@@ -5,7 +5,15 @@
     {"ver": 1, "tick": int, "time": float, "ranges": [float...],
      "nbrs": [[id, distance, bearing]...], "heading": float,
      "odom": [v, omega], "inbox": [[sender, payload]...],
-     "pose": [x, y, theta] | nil}
+     "pose": [x, y, theta] | nil,
+     "beacon": float,                       # only for a method that has it
+     "objs": [[id, distance, bearing]...]}  # likewise
+
+``beacon`` (``SensePacket.goal_bearing``) and ``objs``
+(``SensePacket.objects``) are a method's priors (``METHOD_PRIORS`` in
+``robot_agent.interfaces``): a packet of a method without them leaves the
+keys out, so the paper's method's packets are the same bytes as before they
+existed.
 
 ``act`` (robot to world)::
 
@@ -40,9 +48,12 @@ import msgpack
 import msgspec
 
 from robot_agent.interfaces import (
+    DEFAULT_METHOD,
+    METHODS,
     AgentConfig,
     Message,
     Neighbour,
+    ObjectSighting,
     Payload,
     Pose,
     RobotParams,
@@ -110,8 +121,9 @@ _encoder = msgspec.msgpack.Encoder(enc_hook=_enc_hook)
 _Tick = Annotated[int, msgspec.Meta(ge=0)]
 
 
-class _SenseWire(msgspec.Struct):
-    """A sense packet as the typed decoder reads it (the module docstring's map)."""
+class _SenseWire(msgspec.Struct, omit_defaults=True):
+    """A sense packet as the typed decoder reads it (the module docstring's map).
+    The optional priors are left out of the encoding when ``None``."""
 
     ver: int
     tick: _Tick
@@ -122,6 +134,8 @@ class _SenseWire(msgspec.Struct):
     odom: tuple[float, float]
     inbox: tuple[Message, ...]
     pose: tuple[float, float, float] | None
+    beacon: float | None = None
+    objs: tuple[ObjectSighting, ...] | None = None
 
 
 class _ActWire(msgspec.Struct):
@@ -270,8 +284,11 @@ def encode_sense(p: SensePacket) -> bytes:
     if not all(type(m) is Message for m in inbox):
         inbox = tuple(Message(m.sender, m.payload) for m in inbox)
     pose = None if p.pose is None else (p.pose.x, p.pose.y, p.pose.theta)
+    objs = p.objects
+    if objs is not None and not all(type(o) is ObjectSighting for o in objs):
+        objs = tuple(ObjectSighting(o.id, o.distance, o.bearing) for o in objs)
     return _encoder.encode(_SenseWire(VERSION, p.tick, p.time, ranges, nbrs, p.heading,
-                                      (p.v, p.omega), inbox, pose))
+                                      (p.v, p.omega), inbox, pose, p.goal_bearing, objs))
 
 
 def decode_sense(data: bytes) -> SensePacket:
@@ -286,7 +303,7 @@ def decode_sense(data: bytes) -> SensePacket:
         raise PacketError("version", f"version {w.ver!r}, expected {VERSION}")
     odom, pose = w.odom, w.pose
     return SensePacket(w.tick, w.time, w.ranges, w.nbrs, w.heading, odom[0], odom[1], w.inbox,
-                       None if pose is None else Pose(*pose))
+                       None if pose is None else Pose(*pose), w.beacon, w.objs)
 
 
 def _judge_sense(data: bytes) -> SensePacket:
@@ -328,6 +345,7 @@ def _judge_sense(data: bytes) -> SensePacket:
         if len(xyz) != 3:
             raise PacketError("malformed", "pose is not [x, y, theta]")
         pose = Pose(*xyz)
+    beacon = _num(obj, "beacon") if obj.get("beacon") is not None else None
     return SensePacket(
         tick=tick,
         time=time,
@@ -338,7 +356,24 @@ def _judge_sense(data: bytes) -> SensePacket:
         omega=odom[1],
         inbox=tuple(inbox),
         pose=pose,
+        goal_bearing=beacon,
+        objects=_judge_sightings(obj.get("objs")),
     )
+
+
+def _judge_sightings(raw: Any) -> tuple[ObjectSighting, ...] | None:
+    """The ``objs`` field of a sense packet, checked as ``nbrs`` is (absent: ``None``)."""
+    if raw is None:
+        return None
+    if not isinstance(raw, list):
+        raise PacketError("malformed", "objs is not a list")
+    out = []
+    for o in raw:
+        if type(o) is not list or len(o) != 3 or type(o[0]) is not str:
+            raise PacketError("malformed", "objs entry is not [id, distance, bearing]")
+        d, b = _floats(o[1:], "objs")
+        out.append(ObjectSighting(o[0], d, b))
+    return tuple(out)
 
 
 # ---------------------------------------------------------------- act
@@ -434,9 +469,16 @@ def decode_config(data: bytes) -> AgentConfig:
             object_radii=tuple(obj["object_radii"]),
             static_map=static_map,
             gains=obj.get("gains"),
+            method=_method(obj.get("method", DEFAULT_METHOD)),
         )
     except (KeyError, TypeError, ValueError) as exc:
         raise PacketError("malformed", f"config: {exc}") from None
+
+
+def _method(m: Any) -> str:
+    if not isinstance(m, str) or m not in METHODS:
+        raise ValueError(f"method {m!r} is not one of {', '.join(METHODS)}")
+    return m
 
 
 def sequence_ok(outbox: Sequence[Payload]) -> bool:

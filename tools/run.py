@@ -73,6 +73,14 @@ def add_run_arguments(p: argparse.ArgumentParser, *, bench: bool = False) -> Non
             "tick; realtime (default with --live): it steps at wall-clock pace",
         )
     p.add_argument("--json", action="store_true", help="print the summary as JSON, last line")
+    if not bench:
+        from robot_agent.interfaces import METHODS
+
+        p.add_argument(
+            "--method", choices=METHODS, default=None,
+            help="transport method, overriding the scenario's `method` (default: the file's, "
+            "else eoh2022, the paper's); see docs/baselines.md",
+        )
     p.add_argument(
         "--run", dest="run_name", help="run name in key expressions (default: the scenario's name)"
     )
@@ -156,6 +164,12 @@ def parse_overrides(items: Sequence[str]) -> dict[str, object]:
         except RecursionError:
             raise ScenarioError("--set", name, "value nested too deeply") from None
     return out
+
+
+def method_override(args: argparse.Namespace) -> list[str]:
+    """``--method M`` as the override ``method=M`` (recorded with the run's others)."""
+    method = getattr(args, "method", None)
+    return [f'method="{method}"'] if method else []
 
 
 def load_for_cli(name: str, overrides: Sequence[str] = ()) -> Scenario:
@@ -447,7 +461,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     try:
         from swarm_tools.hardware import scenario_overrides
 
-        scenario = load_for_cli(args.scenario, scenario_overrides(args) + args.set)
+        scenario = load_for_cli(args.scenario, scenario_overrides(args) + args.set
+                                + method_override(args))
         controllers_from_args(args.controller)
         from swarm_tools.secure import check_run_args
 

@@ -2,9 +2,10 @@
 
 The world side decides what a controller may know (section II-A): the robot
 parameters, the roster (ids, roles, rows and ranks: who is on the team, not
-where), the objects' sizes, the control period, and -- for the leader only --
-the static map. Nobody gets positions; the leader gets its own pose at run
-time through ``SensePacket.pose``.
+where), the objects' sizes, the control period, the run's method, and -- for
+the leader only, in a method with a path-planning leader (``METHOD_PRIORS``
+in ``robot_agent.interfaces``) -- the static map. Nobody gets positions; that
+leader gets its own pose at run time through ``SensePacket.pose``.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import replace
 
-from robot_agent.interfaces import AgentConfig, StaticMap, TeamMember
+from robot_agent.interfaces import METHOD_PRIORS, AgentConfig, StaticMap, TeamMember
 from world_server.scenario import Scenario
 
 
@@ -39,6 +40,8 @@ def agent_configs(scenario: Scenario, run: str | None = None,
     noise = float(scenario.faults.sensor_noise)
     robot = replace(scenario.robot, range_noise=noise) if noise > 0.0 else scenario.robot
     out: dict[str, AgentConfig] = {}
+    # the map is a prior of the methods with a path-planning leader only
+    mapped = "leader_map" in METHOD_PRIORS[scenario.method]
     for r in scenario.robots:
         out[r.id] = AgentConfig(
             run=run or scenario.name,
@@ -48,7 +51,8 @@ def agent_configs(scenario: Scenario, run: str | None = None,
             robot=robot,
             team=team,
             object_radii=radii,
-            static_map=smap if r.role == "leader" else None,
+            static_map=smap if r.role == "leader" and mapped else None,
             gains=dict(gains) if gains else None,
+            method=scenario.method,
         )
     return out

@@ -33,6 +33,7 @@ import numpy as np
 
 from robot_agent.protocol import ActPacket, PacketError, decode_act, encode_sense
 from robot_agent.runtime import WATCHDOG_PERIODS, AgentRuntime, settle_heap, settles_after
+from world_server.cage import GapLog
 from world_server.scenario import Scenario
 from world_server.sink import Sink, TickFrame
 from world_server.trajhash import TrajectoryHash
@@ -203,6 +204,12 @@ class Simulation:
         self._kills = sorted(scenario.faults.kill, key=lambda k: (k.at, k.robot))
         self._index = {rid: i for i, rid in enumerate(self.ids)}
         self._commands = np.zeros((n, 2))
+        self.gaps = GapLog(self.world.object_ids, scenario.dt)
+        self.escape_times: dict[str, float] = {}
+        #: Each object's travelled distance, m (summed per tick): the path
+        #: efficiency's denominator (``swarm compare``).
+        self.path_length = np.zeros(len(self.world.object_ids))
+        self._object_xy = self.world.object_poses()[:, :2].copy()
 
     # ------------------------------------------------------------ events
     def _event(self, kind: str, **fields: Any) -> None:
@@ -282,6 +289,9 @@ class Simulation:
                 self.hash.update(rposes, oposes)
                 ticks_run = tick + 1
                 self._check_escape(rposes, oposes)
+                self.gaps.update(tick, world.time, rposes[:, :2], oposes[:, :2])
+                self.path_length += np.hypot(*(oposes[:, :2] - self._object_xy).T)
+                self._object_xy = oposes[:, :2].copy()
                 if opt.sinks or opt.monitor:
                     self._emit(tick, rposes, oposes, outboxes)
                 dist = world.object_distances_to_goal()
@@ -367,6 +377,7 @@ class Simulation:
         if newly.any():
             for j in np.flatnonzero(newly):
                 self._event("escape", object=self.world.object_ids[j], tick=self.tick)
+                self.escape_times[self.world.object_ids[j]] = round(self.world.time, 3)
             self.escaped |= newly
 
     def summary(self, success: bool, reason: str, wall: float, ticks: int) -> dict[str, Any]:
@@ -374,6 +385,7 @@ class Simulation:
         dist = w.object_distances_to_goal()
         return {
             "scenario": self.scenario.name,
+            "method": self.scenario.method,
             "success": success,
             "reason": reason,
             "sim_time_s": round(w.time, 9),
@@ -382,11 +394,15 @@ class Simulation:
             "robots": len(self.ids),
             "objects": [
                 {"id": oid, "distance_to_goal": _finite(round(float(dist[j]), 4)),
-                 "escaped": bool(self.escaped[j])}
+                 "escaped": bool(self.escaped[j]), "escape_time_s": self.escape_times.get(oid),
+                 "path_length_m": _finite(round(float(self.path_length[j]), 4))}
                 for j, oid in enumerate(w.object_ids)
             ],
             "escaped": bool(self.escaped.any()),
             "robot_obstacle_contacts": int(w.robot_obstacle_contacts),
+            # the observer's largest ring gap round each object (world_server.cage);
+            # its 1 Hz series for caging, whose measure it is
+            "ring_gap": self.gaps.summary(series=self.scenario.method == "caging"),
             "dropped_packets": self.drops.summary(self.timeouts),
             "trajectory_sha256": self.hash.hexdigest(),
             "escape_distance_m": self.escape_distance,
@@ -448,7 +464,7 @@ def make_runtimes(scenario: Scenario, controllers: Mapping[str, Any] | None = No
         if ctrl is None:
             from robot_agent.controllers import controller_for
 
-            ctrl = controller_for(r.role)
+            ctrl = controller_for(r.role, scenario.method)
         out.append(AgentRuntime(configs[r.id], ctrl, deadline=deadline))
     return out
 

@@ -30,7 +30,7 @@ from typing import Any, NoReturn, cast
 
 from robot_agent.controllers import formation
 from robot_agent.controllers.formation import Side
-from robot_agent.interfaces import RobotParams
+from robot_agent.interfaces import DEFAULT_METHOD, METHODS, RobotParams
 
 FORMAT = 1
 
@@ -152,6 +152,10 @@ class Scenario:
     warnings: tuple[str, ...] = ()
     """Values that load but look like a mistake (a heading over 2 pi rad, likely
     degrees), one line each, ``<source>: <field>: <why>``; the CLI prints them."""
+    method: str = DEFAULT_METHOD
+    """The transport method every robot runs (the project's optional top-level
+    ``method``, one of ``robot_agent.interfaces.METHODS``); ``eoh2022``, the
+    paper's, when the file leaves it out."""
 
     def robot_ids(self) -> tuple[str, ...]:
         return tuple(r.id for r in self.robots)
@@ -320,7 +324,7 @@ def _format_parts(parts: Sequence[str | int]) -> str:
 _MISSING: Any = object()
 _NAME = re.compile(r"[a-z0-9-]+")
 _TOP_KEYS = (
-    "format", "name", "description", "seed", "max_time",
+    "format", "name", "description", "seed", "max_time", "method",
     "world", "goal", "robot", "formation", "objects", "obstacles", "faults",
 )
 _WORLD_KEYS = ("size", "dt", "physics_substeps")
@@ -563,6 +567,7 @@ class _Builder:
         if seed < 0:
             self.fail("seed", f"must be >= 0 (it seeds numpy's generator), got {seed}")
         max_time = self.field(data, "", "max_time", "positive")
+        method = self.method(data)
 
         world = self.table(data, "", "world", True) or {}
         self.keys(world, "world", _WORLD_KEYS)
@@ -692,7 +697,18 @@ class _Builder:
             overrides=overrides,
             formation_spacing=spacing,
             warnings=tuple(self.warnings),
+            method=method,
         )
+
+    def method(self, data: Mapping[str, object]) -> str:
+        """The project's optional ``method`` (default the paper's, ``eoh2022``)."""
+        method = self.field(data, "", "method", "str", DEFAULT_METHOD)
+        if method not in METHODS:
+            close = difflib.get_close_matches(method, METHODS, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            self.fail("method", f"unknown method {method!r}{hint} "
+                                f"(allowed: {', '.join(METHODS)})")
+        return str(method)
 
     def heading(self, formation: Mapping[str, object]) -> float:
         """``formation.heading`` (rad) or the project's ``formation.heading_deg``, in rad."""

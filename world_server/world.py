@@ -44,7 +44,16 @@ import numpy as np
 import pymunk
 import pymunk.batch as pmb
 
-from robot_agent.interfaces import Message, Neighbour, Payload, Pose, SensePacket
+from robot_agent.interfaces import (
+    METHOD_PRIORS,
+    Message,
+    Neighbour,
+    ObjectSighting,
+    Payload,
+    Pose,
+    SensePacket,
+)
+from world_server.priors import goal_bearings, object_sightings
 from world_server.scenario import ROBOT_MASS, Scenario
 from world_server.sensors import (
     TREE_FROM,
@@ -202,7 +211,12 @@ class World:
         self._substeps = int(scenario.physics_substeps)
         self._h = self._dt / self._substeps
         self._steps = 0
-        self._leader = tuple(r.role == "leader" for r in scenario.robots)
+        priors = METHOD_PRIORS[scenario.method]
+        # the pose is the path-planning leader's (a method that has one)
+        posed = "leader_pose" in priors
+        self._leader = tuple(posed and r.role == "leader" for r in scenario.robots)
+        self._beacon = "goal_bearing" in priors
+        self._sees_objects = "objects" in priors
         # Neighbours and radio messages are listed in id-string order (the
         # contract's "id order"); this is that order as robot indices.
         self._by_id = tuple(sorted(range(self._n), key=lambda i: self.robot_ids[i]))
@@ -458,12 +472,16 @@ class World:
         ``inboxes[i]`` becomes robot ``i``'s ``inbox``. Range readings get
         Gaussian noise of std ``faults.sensor_noise`` (m), one (N, K) draw from
         :attr:`rng` per call when it is non-zero, clipped to ``[0, s_max]``.
-        Only the leader gets ``pose``.
+        Only the leader gets ``pose``, and only in a method with a planning
+        leader; the method's other priors (``goal_bearing``, ``objects``,
+        :mod:`world_server.priors`) only in a method that has them.
         """
         if len(inboxes) != self._n:
             raise ValueError(f"need {self._n} inboxes, got {len(inboxes)}")
         n = self._n
         got = self.readings()
+        if self._beacon or self._sees_objects:
+            return self._sense_with_priors(tick, inboxes, got)
         xy = got.xy
         obs, other, dist, bearing = got.neighbours
         names = self._ids_arr[other].tolist()
@@ -494,6 +512,35 @@ class World:
                 )
             )
             begin = ends[i]
+        return packets
+
+    def _sense_with_priors(self, tick: int, inboxes: Sequence[tuple[Message, ...]],
+                           got: Readings) -> list[SensePacket]:
+        """:meth:`sense` for a method with priors: the same packets plus the
+        goal beacon and the object sensor it has (see :mod:`world_server.priors`)."""
+        n = self._n
+        obs, other, dist, bearing = got.neighbours
+        names = self._ids_arr[other].tolist()
+        seen = list(map(_new_neighbour, zip(names, dist.tolist(), bearing.tolist(), strict=True)))
+        ends = np.cumsum(np.bincount(obs, minlength=n)).tolist()
+        beacon: list[float | None] = [None] * n
+        if self._beacon:
+            beacon = list(goal_bearings(got.xy, got.theta, self.scenario.goal))
+        sights: list[tuple[ObjectSighting, ...] | None] = [None] * n
+        if self._sees_objects:
+            oxy = self._state()[self._objects, 1:3]
+            sights = list(object_sightings(got.xy, got.theta, oxy, self.object_ids,
+                                           self._params.neighbour_range))
+        ranges_l = got.ranges.tolist()
+        packets = []
+        for i in range(n):
+            begin = ends[i - 1] if i else 0
+            pose = (Pose(float(got.xy[i, 0]), float(got.xy[i, 1]), float(got.theta[i]))
+                    if self._leader[i] else None)
+            packets.append(SensePacket(
+                tick, self.time, tuple(ranges_l[i]), tuple(seen[begin : ends[i]]),
+                float(got.theta[i]), float(got.odo_v[i]), float(got.odo_w[i]),
+                tuple(inboxes[i]), pose, beacon[i], sights[i]))
         return packets
 
     # --- media ---------------------------------------------------------------------

@@ -78,9 +78,10 @@ def robot(s: Scenario, rid: str) -> RobotSpec:
 # --- built-ins -----------------------------------------------------------------
 
 
-def test_builtins_are_the_four_expected() -> None:
+def test_builtins_are_the_five_expected() -> None:
     assert builtin_names() == [
-        "paper-epuck-experiment", "paper-no-obstacle", "paper-one-obstacle", "paper-two-obstacles",
+        "paper-caging-comparison", "paper-epuck-experiment", "paper-no-obstacle",
+        "paper-one-obstacle", "paper-two-obstacles",
     ]
 
 
