@@ -33,4 +33,8 @@ def baseline_for(role: str, method: str) -> Controller[Any]:
         from robot_agent.controllers.baselines.occlusion import OcclusionController
 
         return OcclusionController()
+    if method == "cyclic-shift":
+        from robot_agent.controllers.baselines import cyclic
+
+        return cyclic.controller(role)
     raise ValueError(f"no baseline method {method!r} (baselines: caging, occlusion, cyclic-shift)")
