@@ -289,7 +289,8 @@ class Simulation:
                 self.hash.update(rposes, oposes)
                 ticks_run = tick + 1
                 self._check_escape(rposes, oposes)
-                self.gaps.update(tick, world.time, rposes[:, :2], oposes[:, :2])
+                if sc.method == "caging":
+                    self.gaps.update(tick, world.time, rposes[:, :2], oposes[:, :2])
                 self.path_length += np.hypot(*(oposes[:, :2] - self._object_xy).T)
                 self._object_xy = oposes[:, :2].copy()
                 if opt.sinks or opt.monitor:
@@ -311,6 +312,10 @@ class Simulation:
             gc.unfreeze()
         wall = time.monotonic() - wall0
         summary = self.summary(success, reason, wall, ticks_run)
+        if sc.method == "caging":
+            # the observer's largest ring gap round each object (world_server.cage):
+            # the enclosing formation's measure, so caging's alone
+            summary["ring_gap"] = self.gaps.summary(series=True)
         # This process's CPU time in the loop (inproc: the controllers' too):
         # a figure other load on the machine leaves nearly alone.
         summary["world_cpu_s"] = round(time.process_time() - cpu0, 3)
@@ -400,9 +405,7 @@ class Simulation:
             ],
             "escaped": bool(self.escaped.any()),
             "robot_obstacle_contacts": int(w.robot_obstacle_contacts),
-            # the observer's largest ring gap round each object (world_server.cage);
-            # its 1 Hz series for caging, whose measure it is
-            "ring_gap": self.gaps.summary(series=self.scenario.method == "caging"),
+            "robot_wall_contacts": int(w.robot_wall_contacts),
             "dropped_packets": self.drops.summary(self.timeouts),
             "trajectory_sha256": self.hash.hexdigest(),
             "escape_distance_m": self.escape_distance,
