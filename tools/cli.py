@@ -17,6 +17,7 @@ SUBCOMMAND_MODULES = (
     "run",
     "bench",
     "sweep",
+    "compare",
     "battery",
     "plot",
     "frames",
