@@ -250,12 +250,13 @@ def plot(rows: Sequence[dict[str, Any]], groups: Sequence[dict[str, Any]], png: 
         ax = axes[-1]
         for r in caging:
             for oid, series in r["ring_gap_series"].items():
-                ax.plot(range(len(series)), series, label=f"{r['scenario']} s{r['seed']} {oid}")
+                seed = "" if r["seed"] is None else f" seed {r['seed']}"
+                ax.plot(range(len(series)), series, label=f"{r['scenario']}{seed} {oid}")
         ax.axhline(180.0, color="k", lw=0.8, ls="--")
         ax.set_title("caging: largest ring gap (180°: outside the formation)", fontsize=10)
         ax.set_xlabel("t, s")
         ax.set_ylabel("deg")
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=6, loc="lower right")
     fig.tight_layout()
     png.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(png, dpi=110)

@@ -204,7 +204,8 @@ class Simulation:
         self._kills = sorted(scenario.faults.kill, key=lambda k: (k.at, k.robot))
         self._index = {rid: i for i, rid in enumerate(self.ids)}
         self._commands = np.zeros((n, 2))
-        self.gaps = GapLog(self.world.object_ids, scenario.dt)
+        self.gaps = GapLog(self.world.object_ids, np.array([o.radius for o in scenario.objects]),
+                           scenario.robot.radius, scenario.dt)
         self.escape_times: dict[str, float] = {}
         #: Each object's travelled distance, m (summed per tick): the path
         #: efficiency's denominator (``swarm compare``).

@@ -47,13 +47,13 @@ def test_every_method_has_a_controller_for_every_role() -> None:
 # ------------------------------------------------------------------ caging
 
 #: Two objects behind the robot (O1 r = 0.14 at 0.265 m, O2 r = 0.12 at 0.55 m):
-#: centre 0.4075 m behind, ring radius 0.1425 + 0.14 + 0.1 + 0.025 = 0.4075 m.
+#: it cages the nearer, O1, on the ring of radius 0.14 + 0.1 + 0.025 = 0.265 m.
 OBJS = (ObjectSighting("O1", 0.265, math.pi), ObjectSighting("O2", 0.55, math.pi))
 
 
 def _mates(gap: float, r: float = 0.1) -> tuple[Neighbour, Neighbour]:
-    """Two ring neighbours either side of the robot on the ring round (-0.4075, 0)."""
-    c, radius = (-0.4075, 0.0), 0.4075
+    """Two ring neighbours either side of the robot on the ring round O1 (-0.265, 0)."""
+    c, radius = (-0.265, 0.0), 0.265
     half = 2 * math.asin((gap + 2 * r) / (2 * radius))
     out = []
     for rid, sign in (("A", 1), ("B", -1)):
@@ -68,12 +68,12 @@ def test_caging_sees_its_cage_and_closure() -> None:
     p = caging.CagingParams.of(cfg)
     c = caging.cage(packet(cfg, objs=OBJS, nbrs=_mates(0.05)), cfg, p)
     assert c is not None
-    assert (c.cx, c.cy) == pytest.approx((-0.4075, 0.0))
-    assert c.radius == pytest.approx(0.1425 + 0.14 + 0.1 + p.ring_margin)  # O1 the outline
+    assert (c.cx, c.cy) == pytest.approx((-0.265, 0.0))  # the nearest object
+    assert c.radius == pytest.approx(0.14 + 0.1 + p.ring_margin)
     assert c.succ is not None and c.pred is not None and {c.succ.id, c.pred.id} == {"A", "B"}
     assert c.closure
-    # a gap wider than 0.9 of the smaller object's diameter (0.216 m) is open
-    open_ = caging.cage(packet(cfg, objs=OBJS, nbrs=_mates(0.23)), cfg, p)
+    # a gap wider than 0.9 of O1's diameter (0.252 m) is open
+    open_ = caging.cage(packet(cfg, objs=OBJS, nbrs=_mates(0.26)), cfg, p)
     assert open_ is not None and not open_.closure
     assert caging.cage(packet(cfg, objs=()), cfg, p) is None
 
@@ -93,6 +93,10 @@ def test_caging_transports_only_when_both_ring_neighbours_see_closure() -> None:
     # closure failing here falls back too
     new, _, out = ctrl.step(s, replace(pk, neighbours=_mates(0.3), inbox=yes), cfg)
     assert new.mode == caging.SURROUND and out == ({"cage": False},)
+    # O2 nearer than O1: the cage is O2's
+    swapped = (ObjectSighting("O1", 0.55, math.pi), ObjectSighting("O2", 0.245, math.pi))
+    c = caging.cage(packet(cfg, objs=swapped), cfg, caging.CagingParams.of(cfg))
+    assert c is not None and c.radius == pytest.approx(0.12 + 0.1 + 0.025)
 
 
 def test_caging_approaches_from_afar_and_surround_keeps_the_ring() -> None:
@@ -102,11 +106,10 @@ def test_caging_approaches_from_afar_and_surround_keeps_the_ring() -> None:
     new, cmd, _ = ctrl.step(ctrl.initial_state(cfg), packet(cfg, objs=far), cfg)
     assert new.mode == caging.APPROACH and cmd.v > 0.0 and cmd.omega > 0.0  # turns to it
     p = caging.CagingParams.of(cfg)
-    # inside the ring (0.395 m from the objects centre, ring 0.4075): steps outward
-    near = (ObjectSighting("O1", 0.395 - 0.1425, math.pi),
-            ObjectSighting("O2", 0.395 + 0.1425, math.pi))
+    # inside the ring (0.25 m from O1's centre, ring 0.265): steps outward
+    near = (ObjectSighting("O1", 0.25, math.pi), ObjectSighting("O2", 0.535, math.pi))
     c = caging.cage(packet(cfg, objs=near), cfg, p)
-    assert c is not None and c.rho == pytest.approx(0.395) and c.rho < c.radius
+    assert c is not None and c.rho == pytest.approx(0.25) and c.rho < c.radius
     vx, _ = caging.surround(c, packet(cfg, objs=near), cfg, p, None)
     assert vx == pytest.approx(p.k_radial * (c.radius - c.rho))  # away from the centre
     # transporting (goal to the side), the ring never pushes off the objects

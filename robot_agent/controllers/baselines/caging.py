@@ -7,10 +7,16 @@ object sensor (each object's range and bearing within ``neighbour_range``)
 and the goal beacon's bearing; besides, the range-and-bearing board's
 neighbours and the radio. No map, no pose.
 
-*The cage.* The robot caged the objects it sees as one group (the paper's
-Fig. 7 cages two with one ring of eight): its centre c is the mean of their
-centres, its ring radius R = max_i (|o_i - c| + r_i) + r + ``ring_margin``.
-All of it in the robot's own frame.
+*The cage.* Each robot cages the object nearest to it (Pereira et al.'s
+controllers cage one object; the object sensor reports every object in view,
+the cage uses the nearest): centre c, ring radius R = r_o + r +
+``ring_margin``, in the robot's own frame. Two objects side by side start
+in one formation of robots round both; which object is nearest sorts the
+robots into a ring round each as they move. (Caging the group of all
+objects in view with one ring instead, the eight robots of
+paper-caging-comparison flattened against the box and stood there for the
+whole run, O2 never leaving their ring: not Fig. 7's story, in which the
+box breaks the formation and O2 escapes.)
 
 *Modes* (one function each: :func:`approach`, :func:`surround`, and
 :func:`surround` with the goal term for transport):
@@ -34,7 +40,7 @@ All of it in the robot's own frame.
 ring (radius within ``ring_band`` of R) on either side of it, by angle
 round c; closure holds when both exist, it stands within ``ring_band`` of R
 and both gaps (centre distance - 2r) are below ``closure_fraction`` of the
-smallest object's diameter: a disc cannot pass a gap narrower than its
+object's diameter: a disc cannot pass a gap narrower than its
 diameter (its coverage diameter, Vongmasa and Sudsang), which is the
 sufficient condition of ``docs/baselines.md``.
 
@@ -71,14 +77,14 @@ class CagingParams:
     """The field's gains, resolved for one robot (r = ``robot.radius``)."""
 
     ring_margin: float
-    """m, clearance between the group's outline and the robots' bodies on the
+    """m, clearance between the object's outline and the robots' bodies on the
     ring: 0.25 r (2.5 cm), room to orbit without rubbing the objects (choice)."""
     approach_band: float
     """m beyond R at which approach gives way to surround: 1 r (choice)."""
     ring_band: float
     """m: a robot within this of R counts as on the ring: 1 r (choice)."""
     closure_fraction: float
-    """Of the smallest object's diameter: the largest gap that counts as closed,
+    """Of the object's diameter: the largest gap that counts as closed,
     0.9 (below the coverage diameter, with a margin for the objects' give)."""
     k_radial: float
     """1/s: radial speed per metre off the ring, 2 (choice: settles in ~0.5 s)."""
@@ -130,7 +136,7 @@ class Cage(NamedTuple):
 
     cx: float
     cy: float
-    """Centre of the objects in view, m."""
+    """Centre of the caged object, m."""
     radius: float
     """R, the ring radius, m."""
     rho: float
@@ -143,14 +149,14 @@ class Cage(NamedTuple):
 
 
 def cage(percept: SensePacket, config: AgentConfig, p: CagingParams) -> Cage | None:
-    """The cage round the objects in view (``None``: none in view)."""
-    objs = seen_objects(percept.objects, config)
-    if not objs:
+    """The cage round the nearest object in view (``None``: none in view)."""
+    seen = seen_objects(percept.objects, config)
+    if not seen:
         return None
+    obj = min(seen, key=lambda o: math.hypot(o.x, o.y))
     r = config.robot.radius
-    cx = sum(o.x for o in objs) / len(objs)
-    cy = sum(o.y for o in objs) / len(objs)
-    radius = max(math.hypot(o.x - cx, o.y - cy) + o.radius for o in objs) + r + p.ring_margin
+    cx, cy = obj.x, obj.y
+    radius = obj.radius + r + p.ring_margin
     rho = math.hypot(cx, cy)
     own = math.atan2(-cy, -cx)  # this robot's angle round the centre
     pred: tuple[float, RingMate] | None = None
@@ -165,7 +171,7 @@ def cage(percept: SensePacket, config: AgentConfig, p: CagingParams) -> Cage | N
             succ = (d, mate)
         elif d < 0.0 and (pred is None or d > pred[0]):
             pred = (d, mate)
-    limit = p.closure_fraction * 2.0 * min(o.radius for o in objs)
+    limit = p.closure_fraction * 2.0 * obj.radius
     closure = (pred is not None and succ is not None and abs(rho - radius) <= p.ring_band
                and pred[1].gap < limit and succ[1].gap < limit)
     return Cage(cx, cy, radius, rho, pred[1] if pred else None, succ[1] if succ else None,
