@@ -90,7 +90,7 @@ def efficiency(scenario: Scenario, summary: dict[str, Any]) -> float | None:
     if not summary["success"]:
         return None
     ratios = []
-    for spec, obj in zip(scenario.objects, summary["objects"], strict=True):
+    for spec, obj in zip(scenario.objects, summary["object_measures"], strict=True):
         travelled = obj.get("path_length_m")
         if not travelled:
             return None
@@ -125,7 +125,8 @@ def run_one(task: Task) -> dict[str, Any]:
         "efficiency": efficiency(scenario, s),
         "contacts": s["robot_obstacle_contacts"],
         "distances": [o["distance_to_goal"] for o in s["objects"]],
-        "escapes": {o["id"]: o["escape_time_s"] for o in s["objects"] if o["escaped"]},
+        "escapes": {o["id"]: o["escape_time_s"] for o in s["object_measures"]
+                    if o["escape_time_s"] is not None},
         "ring_gap_deg": max((g["max_deg"] for g in gaps.values()), default=None),
         "left_formation": {k: g["left_formation_s"] for k, g in gaps.items()
                            if g["left_formation_s"] is not None},

@@ -400,7 +400,13 @@ class Simulation:
             "robots": len(self.ids),
             "objects": [
                 {"id": oid, "distance_to_goal": _finite(round(float(dist[j]), 4)),
-                 "escaped": bool(self.escaped[j]), "escape_time_s": self.escape_times.get(oid),
+                 "escaped": bool(self.escaped[j])}
+                for j, oid in enumerate(w.object_ids)
+            ],
+            # when each object escaped (None: never) and how far it travelled:
+            # the comparison's measures (swarm compare), beside the schema's entries
+            "object_measures": [
+                {"id": oid, "escape_time_s": self.escape_times.get(oid),
                  "path_length_m": _finite(round(float(self.path_length[j]), 4))}
                 for j, oid in enumerate(w.object_ids)
             ],
