@@ -33,6 +33,7 @@ import numpy as np
 
 from robot_agent.protocol import ActPacket, PacketError, decode_act, encode_sense
 from robot_agent.runtime import WATCHDOG_PERIODS, AgentRuntime, settle_heap, settles_after
+from world_server.cage import GapLog
 from world_server.scenario import Scenario
 from world_server.sink import Sink, TickFrame
 from world_server.trajhash import TrajectoryHash
@@ -203,6 +204,13 @@ class Simulation:
         self._kills = sorted(scenario.faults.kill, key=lambda k: (k.at, k.robot))
         self._index = {rid: i for i, rid in enumerate(self.ids)}
         self._commands = np.zeros((n, 2))
+        self.gaps = GapLog(self.world.object_ids, np.array([o.radius for o in scenario.objects]),
+                           scenario.robot.radius, scenario.dt)
+        self.escape_times: dict[str, float] = {}
+        #: Each object's travelled distance, m (summed per tick): the path
+        #: efficiency's denominator (``swarm compare``).
+        self.path_length = np.zeros(len(self.world.object_ids))
+        self._object_xy = self.world.object_poses()[:, :2].copy()
 
     # ------------------------------------------------------------ events
     def _event(self, kind: str, **fields: Any) -> None:
@@ -282,6 +290,10 @@ class Simulation:
                 self.hash.update(rposes, oposes)
                 ticks_run = tick + 1
                 self._check_escape(rposes, oposes)
+                if sc.method == "caging":
+                    self.gaps.update(tick, world.time, rposes[:, :2], oposes[:, :2])
+                self.path_length += np.hypot(*(oposes[:, :2] - self._object_xy).T)
+                self._object_xy = oposes[:, :2].copy()
                 if opt.sinks or opt.monitor:
                     self._emit(tick, rposes, oposes, outboxes)
                 dist = world.object_distances_to_goal()
@@ -301,6 +313,10 @@ class Simulation:
             gc.unfreeze()
         wall = time.monotonic() - wall0
         summary = self.summary(success, reason, wall, ticks_run)
+        if sc.method == "caging":
+            # the observer's largest ring gap round each object (world_server.cage):
+            # the enclosing formation's measure, so caging's alone
+            summary["ring_gap"] = self.gaps.summary(series=True)
         # This process's CPU time in the loop (inproc: the controllers' too):
         # a figure other load on the machine leaves nearly alone.
         summary["world_cpu_s"] = round(time.process_time() - cpu0, 3)
@@ -367,6 +383,7 @@ class Simulation:
         if newly.any():
             for j in np.flatnonzero(newly):
                 self._event("escape", object=self.world.object_ids[j], tick=self.tick)
+                self.escape_times[self.world.object_ids[j]] = round(self.world.time, 3)
             self.escaped |= newly
 
     def summary(self, success: bool, reason: str, wall: float, ticks: int) -> dict[str, Any]:
@@ -374,6 +391,7 @@ class Simulation:
         dist = w.object_distances_to_goal()
         return {
             "scenario": self.scenario.name,
+            "method": self.scenario.method,
             "success": success,
             "reason": reason,
             "sim_time_s": round(w.time, 9),
@@ -385,8 +403,16 @@ class Simulation:
                  "escaped": bool(self.escaped[j])}
                 for j, oid in enumerate(w.object_ids)
             ],
+            # when each object escaped (None: never) and how far it travelled:
+            # the comparison's measures (swarm compare), beside the schema's entries
+            "object_measures": [
+                {"id": oid, "escape_time_s": self.escape_times.get(oid),
+                 "path_length_m": _finite(round(float(self.path_length[j]), 4))}
+                for j, oid in enumerate(w.object_ids)
+            ],
             "escaped": bool(self.escaped.any()),
             "robot_obstacle_contacts": int(w.robot_obstacle_contacts),
+            "robot_wall_contacts": int(w.robot_wall_contacts),
             "dropped_packets": self.drops.summary(self.timeouts),
             "trajectory_sha256": self.hash.hexdigest(),
             "escape_distance_m": self.escape_distance,
@@ -448,7 +474,7 @@ def make_runtimes(scenario: Scenario, controllers: Mapping[str, Any] | None = No
         if ctrl is None:
             from robot_agent.controllers import controller_for
 
-            ctrl = controller_for(r.role)
+            ctrl = controller_for(r.role, scenario.method)
         out.append(AgentRuntime(configs[r.id], ctrl, deadline=deadline))
     return out
 
