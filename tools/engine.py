@@ -180,9 +180,7 @@ def plan_one(spec: RunSpec, code: str) -> Job | Row:
         scenario = _load(spec)
     except ScenarioError as exc:
         if spec.method != DEFAULT_METHOD and exc.field == "method":
-            why = ("this checkout's scenario loader has no method field (only "
-                   f"{DEFAULT_METHOD} runs)" if "unknown field" in exc.problem else exc.problem)
-            return _invalid(spec, f"method {spec.method} not available: {why}")
+            return _invalid(spec, f"method {spec.method} not available: {exc.problem}")
         return _invalid(spec, str(exc))
     except OSError as exc:
         return _invalid(spec, f"{spec.scenario}: {exc.strerror or exc}")

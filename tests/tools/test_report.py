@@ -72,7 +72,9 @@ def test_the_project_battery_holds_what_the_issue_asks() -> None:
     assert {v for n, v in swept if n == "faults.radio_loss"} == {0.0, 0.1, 0.3}
     kinds = {r.scenario for r in battery.runs if r.block == "random layouts"}
     assert len(kinds) == 8 and all(k.startswith("random ") for k in kinds)
-    assert {r.spec.method for r in battery.runs} == {"eoh2022"}
+    assert {r.spec.method for r in battery.runs if r.block != "methods"} == {"eoh2022"}
+    assert {r.spec.method for r in battery.runs if r.block == "methods"} == {
+        "eoh2022", "caging", "occlusion", "cyclic-shift"}
 
 
 @pytest.mark.parametrize(("text", "says"), [
