@@ -74,9 +74,25 @@ def fall_tick(**kw: object) -> Tick:
                 **args)  # type: ignore[arg-type]
 
 
+def rear_fill_over_ticks(**kw: object) -> tuple[Pick | None, int]:
+    """The rear fill's pick on :func:`fall_tick`, its search carried on from
+    tick to tick as the leader's state carries it; and the ticks it took."""
+    scan = None
+    for n in range(1, 100):
+        t = fall_tick(**kw)
+        t.s = replace(t.s, rear_scan=scan)
+        pick = rules.rear_fill(t)
+        if pick is not None or t.rear_scan is None:
+            return pick, n
+        scan = t.rear_scan
+    raise AssertionError("the rear fill's search never ended")
+
+
 def test_rear_fill_sends_the_row_s_rearmost_guider_back_when_no_lane_reaches_the_pusher() -> None:
-    pick = rules.rear_fill(fall_tick())
-    assert pick is not None
+    # every way from behind and round the front is closed: the search takes
+    # two ticks of the budget before the row's own guider falls back
+    pick, ticks = rear_fill_over_ticks()
+    assert pick is not None and ticks == 2
     assert (pick.kind, pick.guider, pick.side, pick.style) == ("fall-back", "G12", Side.RIGHT, -1)
     assert pick.ready and not pick.ahead
     assert math.isclose(pick.phi, math.pi)  # comes in from ahead: gamma + pi
@@ -85,9 +101,9 @@ def test_rear_fill_sends_the_row_s_rearmost_guider_back_when_no_lane_reaches_the
 
 
 def test_rear_fill_waits_while_a_side_is_free_on_the_way_and_orders_at_the_path_s_end() -> None:
-    pick = rules.rear_fill(fall_tick(guard=(True, False)))
+    pick, _ = rear_fill_over_ticks(guard=(True, False))
     assert pick is not None and not pick.ready
-    pick = rules.rear_fill(fall_tick(guard=(True, False), done=True))
+    pick, _ = rear_fill_over_ticks(guard=(True, False), done=True)
     assert pick is not None and pick.ready
 
 
@@ -247,8 +263,13 @@ def test_the_real_rules_fall_through_to_the_first_that_applies() -> None:
     assert rules.rear_fill(t) is None and rules.fill_ahead(t) is None
     pick = rules.choose(t)
     assert pick is not None and pick.kind == "gather"
-    # the fall-back's tick: the rear fill comes first
-    pick = rules.choose(fall_tick())
+    # the fall-back's tick: the rear fill comes first; while its search is
+    # under way (the budget cut it short), nothing after it picks
+    t = fall_tick()
+    assert rules.choose(t) is None and t.rear_scan is not None
+    t2 = fall_tick()
+    t2.s = replace(t2.s, rear_scan=t.rear_scan)
+    pick = rules.choose(t2)
     assert pick is not None and pick.kind == "fall-back"
 
 

@@ -69,17 +69,21 @@ def test_the_code_version_follows_the_source_files_only(tmp_path: Path) -> None:
     assert code_version() == code_version()  # the checkout's: stable
 
 
-def test_planning_makes_invalid_rows_and_names_a_missing_method() -> None:
+def test_planning_makes_invalid_rows_and_names_an_unknown_method() -> None:
     planned = plan([RunSpec("paper-epuck-experiment", {"formation.guiders": 7}),
                     RunSpec("no-such-scenario"),
-                    RunSpec("paper-epuck-experiment", SHORT, method="caging"),
-                    RunSpec("paper-epuck-experiment", SHORT, seed=3)], code="c")
+                    RunSpec("paper-epuck-experiment", SHORT, method="cagin"),
+                    RunSpec("paper-epuck-experiment", SHORT, seed=3),
+                    RunSpec("paper-epuck-experiment", SHORT, method="caging")], code="c")
     bad = planned[:3]
     assert all(isinstance(p, dict) and p["status"] == "invalid" for p in bad)
     assert "even" in bad[0]["reason"] and "no-such-scenario" in bad[1]["reason"]
-    assert bad[2]["reason"].startswith("method caging not available")
+    assert bad[2]["reason"].startswith("method cagin not available: unknown method")
+    assert "did you mean 'caging'" in bad[2]["reason"]
     job = planned[3]
     assert isinstance(job, Job) and job.payload["overrides"]["seed"] == 3
+    caging = planned[4]
+    assert isinstance(caging, Job) and caging.payload["overrides"]["method"] == "caging"
 
 
 def test_a_worker_with_other_code_refuses_the_run() -> None:

@@ -92,8 +92,8 @@ def test_the_project_battery_holds_what_the_issue_asks() -> None:
     # loads, but no run of the block does: a mistake, not a result
     ("format = 1\nname = 'x'\n[[block]]\nname = 'a'\nscenarios = ['paper-no-obstacle']\n"
      "sweep = { 'faults.sensor_nose' = [0.0] }\n", "block 'a': no run loads"),
-    ("format = 1\nname = 'x'\nmethods = ['caging']\n[[block]]\nname = 'a'\n"
-     "scenarios = ['paper-no-obstacle']\n", "method caging not available"),
+    ("format = 1\nname = 'x'\nmethods = ['cagin']\n[[block]]\nname = 'a'\n"
+     "scenarios = ['paper-no-obstacle']\n", "method cagin not available"),
 ])
 def test_a_bad_battery_is_one_line_and_exit_status_2(
         tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, says: str) -> None:

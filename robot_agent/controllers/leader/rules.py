@@ -127,9 +127,13 @@ TACTICS: tuple[Tactic, ...] = (rear_fill, fill_ahead, gather, row_creep)
 
 
 def choose(t: Tick) -> Pick | None:
-    """The first pick of :data:`TACTICS`, or None."""
+    """The first pick of :data:`TACTICS`, or None. While the rear fill's
+    search is under way (the budget cut it short this tick) the tactics
+    after it wait: the rear fill may yet pick."""
     for rule in TACTICS:
         pick = rule(t)
         if pick is not None:
             return pick
+        if t.rear_scan is not None:
+            return None
     return None
