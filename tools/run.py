@@ -81,33 +81,7 @@ def add_run_arguments(p: argparse.ArgumentParser, *, bench: bool = False) -> Non
             help="transport method, overriding the scenario's `method` (default: the file's, "
             "else eoh2022, the paper's); see docs/baselines.md",
         )
-    p.add_argument(
-        "--run", dest="run_name", help="run name in key expressions (default: the scenario's name)"
-    )
-    p.add_argument(
-        "--connect",
-        action="append",
-        default=[],
-        metavar="ENDPOINT",
-        help="use an existing Zenoh router instead of the embedded one",
-    )
-    p.add_argument(
-        "--listen",
-        metavar="ENDPOINT",
-        help="endpoint of the embedded router (default tcp/127.0.0.1:<free port>)",
-    )
-    p.add_argument("--zenoh-config", metavar="FILE", help="Zenoh config file (JSON5)")
-    p.add_argument(
-        "--secure",
-        action="store_true",
-        help="mutual TLS and per-robot access rules on the bus (fresh credentials per run; "
-        "see `swarm secure`)",
-    )
-    p.add_argument(
-        "--credentials",
-        metavar="DIR",
-        help="with --secure: the credentials `swarm secure` wrote there, not fresh ones",
-    )
+    _add_bus_arguments(p)
     p.add_argument(
         "--set",
         action="append",
@@ -140,6 +114,37 @@ def add_run_arguments(p: argparse.ArgumentParser, *, bench: bool = False) -> Non
     from swarm_tools.hardware import add_hardware_arguments
 
     add_hardware_arguments(p)
+
+
+def _add_bus_arguments(p: argparse.ArgumentParser) -> None:
+    """``swarm run``'s arguments for the Zenoh bus: run name, routers, security."""
+    p.add_argument(
+        "--run", dest="run_name", help="run name in key expressions (default: the scenario's name)"
+    )
+    p.add_argument(
+        "--connect",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="use an existing Zenoh router instead of the embedded one",
+    )
+    p.add_argument(
+        "--listen",
+        metavar="ENDPOINT",
+        help="endpoint of the embedded router (default tcp/127.0.0.1:<free port>)",
+    )
+    p.add_argument("--zenoh-config", metavar="FILE", help="Zenoh config file (JSON5)")
+    p.add_argument(
+        "--secure",
+        action="store_true",
+        help="mutual TLS and per-robot access rules on the bus (fresh credentials per run; "
+        "see `swarm secure`)",
+    )
+    p.add_argument(
+        "--credentials",
+        metavar="DIR",
+        help="with --secure: the credentials `swarm secure` wrote there, not fresh ones",
+    )
 
 
 def register(sub: Any) -> None:

@@ -264,18 +264,9 @@ class Simulation:
                     reason = "no_robot_left"
                     log.error("t=%.2f s: no robot is left alive; ending the run", world.time)
                     break
-                packets = world.sense(tick, inboxes)
-                alive = self.alive
-                out = [encode_sense(p) if alive[i] else None for i, p in enumerate(packets)]
-                self.link.send(tick, out)
                 if realtime:
                     next_deadline += dt
-                    pause = next_deadline - time.monotonic()
-                    if pause > 0:
-                        time.sleep(pause)
-                    acts = self.link.collect(tick, time.monotonic() + REALTIME_GRACE * dt)
-                else:
-                    acts = self.link.collect(tick, time.monotonic() + opt.act_timeout)
+                acts = self._exchange(tick, inboxes, next_deadline if realtime else None)
                 self._apply_acts(tick, acts, outboxes, silent, realtime)
                 world.step(commands)
                 inboxes = world.deliver(outboxes)
@@ -290,10 +281,7 @@ class Simulation:
                 self.hash.update(rposes, oposes)
                 ticks_run = tick + 1
                 self._check_escape(rposes, oposes)
-                if sc.method == "caging":
-                    self.gaps.update(tick, world.time, rposes[:, :2], oposes[:, :2])
-                self.path_length += np.hypot(*(oposes[:, :2] - self._object_xy).T)
-                self._object_xy = oposes[:, :2].copy()
+                self._measure(tick, rposes, oposes)
                 if opt.sinks or opt.monitor:
                     self._emit(tick, rposes, oposes, outboxes)
                 dist = world.object_distances_to_goal()
@@ -313,14 +301,27 @@ class Simulation:
             gc.unfreeze()
         wall = time.monotonic() - wall0
         summary = self.summary(success, reason, wall, ticks_run)
-        if sc.method == "caging":
-            # the observer's largest ring gap round each object (world_server.cage):
-            # the enclosing formation's measure, so caging's alone
-            summary["ring_gap"] = self.gaps.summary(series=True)
         # This process's CPU time in the loop (inproc: the controllers' too):
         # a figure other load on the machine leaves nearly alone.
         summary["world_cpu_s"] = round(time.process_time() - cpu0, 3)
         return summary
+
+    def _exchange(self, tick: int, inboxes: list[tuple[Any, ...]], deadline: float | None
+                  ) -> list[ActPacket | None]:
+        """The tick's sense packets out to the live robots and their acts
+        back: in lockstep within ``act_timeout``; in realtime (``deadline``:
+        the period's end, monotonic clock) those in by the period's end and
+        up to ``REALTIME_GRACE`` periods after it."""
+        packets = self.world.sense(tick, inboxes)
+        alive = self.alive
+        self.link.send(tick, [encode_sense(p) if alive[i] else None
+                              for i, p in enumerate(packets)])
+        if deadline is None:
+            return self.link.collect(tick, time.monotonic() + self.opt.act_timeout)
+        pause = deadline - time.monotonic()
+        if pause > 0:
+            time.sleep(pause)
+        return self.link.collect(tick, time.monotonic() + REALTIME_GRACE * self.scenario.dt)
 
     def _robots_left(self) -> bool:
         """This tick's kills and lost robots marked dead; whether any robot is
@@ -386,10 +387,19 @@ class Simulation:
                 self.escape_times[self.world.object_ids[j]] = round(self.world.time, 3)
             self.escaped |= newly
 
+    def _measure(self, tick: int, rposes: np.ndarray, oposes: np.ndarray) -> None:
+        """The observer's measures of the tick: each object's travelled
+        distance and, in a caging run, the ring gap round each object."""
+        xy = oposes[:, :2]
+        if self.scenario.method == "caging":
+            self.gaps.update(tick, self.world.time, rposes[:, :2], xy)
+        self.path_length += np.hypot(*(xy - self._object_xy).T)
+        self._object_xy = xy.copy()
+
     def summary(self, success: bool, reason: str, wall: float, ticks: int) -> dict[str, Any]:
         w = self.world
         dist = w.object_distances_to_goal()
-        return {
+        out: dict[str, Any] = {
             "scenario": self.scenario.name,
             "method": self.scenario.method,
             "success": success,
@@ -418,6 +428,11 @@ class Simulation:
             "escape_distance_m": self.escape_distance,
             "final_states": dict(zip(self.ids, self.states, strict=True)),
         }
+        if self.scenario.method == "caging":
+            # the observer's largest ring gap round each object (world_server.cage):
+            # the enclosing formation's measure, so caging's alone
+            out["ring_gap"] = self.gaps.summary(series=True)
+        return out
 
 
 def _finite(x: float) -> float | None:
