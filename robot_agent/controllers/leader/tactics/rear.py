@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from functools import partial
 from typing import NamedTuple
 
 from robot_agent.controllers.formation import (
@@ -67,9 +68,10 @@ def scan_rear(rows: Rows, est: dict[str, Point], side: Side, push: Point, x: flo
     (None: every lane was tried)."""
     need = g.r + g.lane_clear
     body = 2 * g.r + 0.25 * g.eps
-    for n, opt in enumerate(_options(rows, est, side, push, x, y, gamma, g, keep)):
+    for n, lazy in enumerate(_options(rows, est, side, push, x, y, gamma, g, keep)):
         if n < start:
-            continue
+            continue  # tried on an earlier tick: not even built
+        opt = lazy()
         if smap is None:
             return opt.pick, None
         if not budget.take() and n > start:  # one lane a tick at least
@@ -80,8 +82,13 @@ def scan_rear(rows: Rows, est: dict[str, Point], side: Side, push: Point, x: flo
     return None, None
 
 
+#: An option built when it is tried (a lane round the leader's front costs
+#: a :func:`route_lane`).
+_Lazy = Callable[[], _Option]
+
+
 def _options(rows: Rows, est: dict[str, Point], side: Side, push: Point, x: float, y: float,
-             gamma: float, g: Gains, keep: frozenset[str]) -> Iterator[_Option]:
+             gamma: float, g: Gains, keep: frozenset[str]) -> Iterator[_Lazy]:
     """Every lane :func:`pick_rear` tries, in its order."""
     theirs = [i for i in rows[side.other.index] if i in est]
     mine = [i for i in rows[side.index] if i in est]
@@ -110,7 +117,7 @@ def _option(gid: str, style: int, pts: list[Point], tgt: Point, robots: bool) ->
 
 def _tail_lanes(rows: Rows, est: dict[str, Point], theirs: Sequence[str], mine: Sequence[str],
                 side: Side, push: Point, ahead: float, x: float, y: float, gamma: float,
-                g: Gains) -> Iterator[_Option]:
+                g: Gains) -> Iterator[_Lazy]:
     """The other row's tail (the last of ``theirs``) to the point ``ahead``
     of the pusher on side k: round the back, up the corridor behind the
     pusher, or round the leader's front."""
@@ -132,27 +139,32 @@ def _tail_lanes(rows: Rows, est: dict[str, Point], theirs: Sequence[str], mine: 
     for a_cross in crossings:
         if along(p0) < a_cross:
             continue
-        yield _option(gid, style_behind, [p0, pt(a_cross, lateral(p0)), pt(a_cross, lateral(tgt)),
-                                          pt(along(tgt) - width, lateral(tgt))], tgt, True)
+        yield partial(_option, gid, style_behind,
+                      [p0, pt(a_cross, lateral(p0)), pt(a_cross, lateral(tgt)),
+                       pt(along(tgt) - width, lateral(tgt))], tgt, True)
     # up the empty corridor behind the pusher (an obstacle, or guiders
     # stranded behind one, close the way round the back)
     q = (tgt[0] - width * cx, tgt[1] - width * cy)
     t_c = (q[0] - entry[0]) * cx + (q[1] - entry[1]) * cy
     if t_c > 0:
         c = (entry[0] + t_c * cx, entry[1] + t_c * cy)
-        yield _option(gid, style_behind, [p0, entry, c, q], tgt, True)
-    # from ahead: the other row's own lane round the leader's front
-    style = -style_behind
-    front = [(p0[0] + a, p0[1] + b)
-             for a, b in route_lane(rows, est, gid, style, side, x, y, gamma, None, g)]
-    lat_out = sk * (off + width)
-    yield _option(gid, style, [p0, *front, pt(0.0, lat_out), pt(along(tgt) + width, lat_out),
-                               pt(along(tgt) + width, lateral(tgt))], tgt, False)
+        yield partial(_option, gid, style_behind, [p0, entry, c, q], tgt, True)
+
+    def front() -> _Option:
+        """From ahead: the other row's own lane round the leader's front."""
+        style = -style_behind
+        legs = [(p0[0] + a, p0[1] + b)
+                for a, b in route_lane(rows, est, gid, style, side, x, y, gamma, None, g)]
+        lat_out = sk * (off + width)
+        return _option(gid, style, [p0, *legs, pt(0.0, lat_out), pt(along(tgt) + width, lat_out),
+                                    pt(along(tgt) + width, lateral(tgt))], tgt, False)
+
+    yield front
 
 
 def _cross_behind(theirs: Sequence[str], est: dict[str, Point], side: Side, push: Point,
                   x: float, y: float, gamma: float, g: Gains, keep: frozenset[str]
-                  ) -> Iterator[_Option]:
+                  ) -> Iterator[_Lazy]:
     """No lane for the tail (an obstacle behind the formation and another
     ahead): a guider of the other row standing behind the pusher walls
     nothing there; the nearest one crosses the empty corridor behind the
@@ -169,12 +181,13 @@ def _cross_behind(theirs: Sequence[str], est: dict[str, Point], side: Side, push
         p0 = est[gid]
         for ahead in _aheads(g):
             tgt = pt(ap + ahead, lateral(push) + sk * off)
-            yield _option(gid, side.style, [p0, pt(along(p0), lateral(tgt)),
-                                            pt(along(tgt) - width, lateral(tgt))], tgt, True)
+            yield partial(_option, gid, side.style, [p0, pt(along(p0), lateral(tgt)),
+                                                     pt(along(tgt) - width, lateral(tgt))],
+                          tgt, True)
 
 
 def _fall_back(mine: Sequence[str], est: dict[str, Point], side: Side, push: Point, x: float,
-               y: float, gamma: float, g: Gains, keep: frozenset[str]) -> Iterator[_Option]:
+               y: float, gamma: float, g: Gains, keep: frozenset[str]) -> Iterator[_Lazy]:
     """A rear fill from ``side``'s row itself: its rearmost guider standing ahead of
     the pusher (never the head) walks back along the row's line to a point
     beside the pusher, coming in from ahead.
@@ -196,5 +209,5 @@ def _fall_back(mine: Sequence[str], est: dict[str, Point], side: Side, push: Poi
         tgt = pt(ap + ahead, lateral(push) + sk * off)
         if along(p0) < along(tgt) + width:
             return
-        yield _option(gid, side.other.style, [p0, pt(along(tgt) + width, lateral(tgt))], tgt,
-                      False)
+        yield partial(_option, gid, side.other.style, [p0, pt(along(tgt) + width, lateral(tgt))],
+                      tgt, False)
