@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -22,7 +22,8 @@ from mcap.records import Attachment, Channel, Chunk, Footer, Message, Metadata
 from mcap.stream_reader import StreamReader, breakup_chunk
 
 from world_server import recorder as rec
-from world_server.recorder import SceneGeometry, scene_geometry
+from world_server.recorder import SceneGeometry, initial_poses, scene_geometry
+from world_server.sink import TickFrame
 from world_server.trajhash import TrajectoryHash
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -133,43 +134,43 @@ def read_record(path: str | Path) -> Record:
         return _read(path, size, f)
 
 
-def _read(path: Path, size: int, f: Any) -> Record:
-    topics: dict[int, str] = {}
-    start: dict[str, Any] | None = None
-    ticks: list[dict[str, Any]] = []
-    events: list[Event] = []
-    closing: dict[str, Any] | None = None
-    chunks = 0
-    damage: str | None = None
-    footer = False
-    good_until = 0
+@dataclass
+class _Contents:
+    """What a record's stream holds, gathered record by record as it is read."""
 
-    def on_message(m: Message) -> None:
-        nonlocal start, closing
-        topic = topics.get(m.channel_id)
+    topics: dict[int, str] = field(default_factory=dict)
+    start: dict[str, Any] | None = None
+    ticks: list[dict[str, Any]] = field(default_factory=list)
+    events: list[Event] = field(default_factory=list)
+    closing: dict[str, Any] | None = None
+    scenario_attachment: str | None = None
+    footer: bool = False
+
+    def on_message(self, m: Message) -> None:
+        topic = self.topics.get(m.channel_id)
         if topic is None or not topic.startswith("/swarm/"):
             return
         body = json.loads(m.data)
         if topic == rec.TOPIC_TICK:
-            ticks.append(body)
+            self.ticks.append(body)
         elif topic == rec.TOPIC_EVENT:
             fields = {k: v for k, v in body.items() if k not in ("time", "kind")}
-            events.append(Event(float(body["time"]), str(body["kind"]), fields))
+            self.events.append(Event(float(body["time"]), str(body["kind"]), fields))
         elif topic == rec.TOPIC_START:
-            start = {**(start or {}), **body}  # the full start; metadata was the preview
+            self.start = {**(self.start or {}), **body}  # the full start; metadata was the preview
         elif topic == rec.TOPIC_SUMMARY:
-            closing = body
+            self.closing = body
 
-    def on_record(r: Any) -> None:
-        nonlocal start
+    def on_record(self, r: Any) -> None:
+        """A record inside a chunk, or one outside any that is no attachment or footer."""
         if isinstance(r, Channel):
-            topics[r.id] = r.topic
+            self.topics[r.id] = r.topic
         elif isinstance(r, Message):
-            on_message(r)
-        elif isinstance(r, Metadata) and r.name == rec.METADATA_START and start is None:
+            self.on_message(r)
+        elif isinstance(r, Metadata) and r.name == rec.METADATA_START and self.start is None:
             # Written before any chunk, so even a file cut right after the start names its run.
             md = r.metadata
-            start = {
+            self.start = {
                 "format": int(md.get("format", "1")),
                 "name": md.get("name", ""),
                 "scenario": None,
@@ -178,7 +179,21 @@ def _read(path: Path, size: int, f: Any) -> Record:
                 "object_ids": json.loads(md.get("object_ids", "[]")),
             }
 
-    scenario_attachment: str | None = None
+    def on_top_level(self, r: Any) -> None:
+        """A record outside any chunk."""
+        if isinstance(r, Attachment) and r.name == rec.ATTACHMENT_SCENARIO:
+            self.scenario_attachment = r.data.decode("utf-8", errors="replace")
+        elif isinstance(r, Footer):
+            self.footer = True
+        else:
+            self.on_record(r)
+
+
+def _scan(f: Any, size: int, contents: _Contents) -> tuple[int, str | None, int]:
+    """Read the stream into ``contents`` up to its end or its first damage:
+    (complete chunks read, why reading stopped early or None, bytes read whole)."""
+    chunks = 0
+    good_until = 0
     reader = StreamReader(f, emit_chunks=True, record_size_limit=RECORD_SIZE_LIMIT)
     it = iter(reader.records)
     while True:
@@ -191,30 +206,29 @@ def _read(path: Path, size: int, f: Any) -> Record:
                 f"unreadable after byte {good_until} of {size} ({_describe(exc)}); "
                 f"{chunks} complete chunk(s) read"
             )
-            break
+            return chunks, damage, good_until
         try:
             if isinstance(r, Chunk):
                 inner = breakup_chunk(r, validate_crc=True)
                 for x in inner:
-                    on_record(x)
+                    contents.on_record(x)
                 chunks += 1
             else:
-                if isinstance(r, Attachment) and r.name == rec.ATTACHMENT_SCENARIO:
-                    scenario_attachment = r.data.decode("utf-8", errors="replace")
-                elif isinstance(r, Footer):
-                    footer = True
-                else:
-                    on_record(r)
+                contents.on_top_level(r)
         except Exception as exc:  # lz4, CRC, JSON or a missing field: the chunk is damaged
             damage = (
                 f"chunk {chunks + 1} after byte {good_until} of {size} is corrupt "
                 f"({_describe(exc)}); {chunks} complete chunk(s) read"
             )
-            break
+            return chunks, damage, good_until
         good_until = f.tell()
-    if damage is None and not footer:
-        damage = f"file ends without its summary section after {chunks} chunk(s)"
+    if not contents.footer:
+        return chunks, f"file ends without its summary section after {chunks} chunk(s)", good_until
+    return chunks, None, good_until
 
+
+def _check_start(path: Path, start: dict[str, Any] | None, damage: str | None) -> dict[str, Any]:
+    """The run's start, refused if there is none or its format is too new."""
     if start is None:
         if damage is not None:
             raise RecordError(f"{path}: cut short before the run started ({damage})")
@@ -224,11 +238,14 @@ def _read(path: Path, size: int, f: Any) -> Record:
             f"{path}: record format {start['format']} is newer than this reader "
             f"({rec.RECORD_FORMAT}); update swarm-transport"
         )
-    text = start.get("scenario") or scenario_attachment or ""
-    robot_ids = tuple(start.get("robot_ids", ()))
-    object_ids = tuple(start.get("object_ids", ()))
-    n, m = len(robot_ids), len(object_ids)
+    return start
 
+
+def _tick_arrays(
+    ticks: list[dict[str, Any]], n: int, m: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, str | None]:
+    """Robot poses (T, n, 3), object poses (T, m, 3) and commands (T, n, 2) of the ticks,
+    with how many of them are good (up to the first malformed one) and, if one is, why."""
     t_count = len(ticks)
     robots = np.empty((t_count, n, 3), dtype=np.float64)
     objects = np.empty((t_count, m, 3), dtype=np.float64)
@@ -239,19 +256,40 @@ def _read(path: Path, size: int, f: Any) -> Record:
             objects[k] = np.array(body["objects"], dtype=np.float64).reshape(m, 3)
             commands[k] = np.array(body["commands"], dtype=np.float64).reshape(n, 2)
         except (KeyError, ValueError, TypeError) as exc:
-            damage = damage or f"tick {body.get('tick', k)} is malformed ({_describe(exc)})"
-            t_count = k
-            break
-    ticks = ticks[:t_count]
-    summary = closing.get("summary") if closing else None
-    init_r = init_o = None
+            malformed = f"tick {body.get('tick', k)} is malformed ({_describe(exc)})"
+            return robots, objects, commands, k, malformed
+    return robots, objects, commands, t_count, None
+
+
+def _initial_poses(
+    start: Mapping[str, Any], n: int, m: int
+) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The (n, 3) robot and (m, 3) object poses at t = 0 the start holds, or None, None."""
     initial = start.get("initial")
     if isinstance(initial, dict):
         try:
             init_r = np.array(initial["robots"], dtype=np.float64).reshape(n, 3)
             init_o = np.array(initial["objects"], dtype=np.float64).reshape(m, 3)
         except (KeyError, ValueError, TypeError):
-            init_r = init_o = None
+            return None, None
+        return init_r, init_o
+    return None, None
+
+
+def _read(path: Path, size: int, f: Any) -> Record:
+    contents = _Contents()
+    chunks, damage, good_until = _scan(f, size, contents)
+    start = _check_start(path, contents.start, damage)
+    text = start.get("scenario") or contents.scenario_attachment or ""
+    robot_ids = tuple(start.get("robot_ids", ()))
+    object_ids = tuple(start.get("object_ids", ()))
+    n, m = len(robot_ids), len(object_ids)
+    robots, objects, commands, t_count, malformed = _tick_arrays(contents.ticks, n, m)
+    damage = damage or malformed
+    ticks = contents.ticks[:t_count]
+    closing = contents.closing
+    summary = closing.get("summary") if closing else None
+    init_r, init_o = _initial_poses(start, n, m)
     return Record(
         path=path,
         scenario_name=str(start.get("name", "")),
@@ -266,7 +304,7 @@ def _read(path: Path, size: int, f: Any) -> Record:
         states=tuple(tuple(b.get("states", ())) for b in ticks),
         commands=commands[:t_count],
         radio=tuple(tuple((str(s), p) for s, p in b.get("radio", ())) for b in ticks),
-        events=tuple(events),
+        events=tuple(contents.events),
         summary=summary if isinstance(summary, dict) else None,
         recorded_hash=closing.get("trajectory_sha256") if closing else None,
         hash_covers=str(closing.get("hash_covers", "ticks")) if closing else "ticks",
@@ -389,64 +427,79 @@ def _resample(points: list[tuple[float, float]], step: float) -> list[tuple[floa
     return list(zip(np.interp(at, arc, pts[:, 0]), np.interp(at, arc, pts[:, 1]), strict=True))
 
 
-def demo_run(
-    cycles: int = 19, guiders: int = 10, dt: float = 0.05, kill: str | None = None
-) -> DemoRun:
-    """The fake run: ``cycles`` shifts of the formation. ``kill`` names a guider
-    that dies (state ``dead``, its body stays put) during the second cycle; it
-    must not be a row's tail then (G3 is safe)."""
-    from world_server.sink import TickFrame
+#: The fake run's robot radius, epsilon and speed (m, m, m/s), its objects' radii (m),
+#: and where its leader starts (m).
+_DEMO_R, _DEMO_EPS, _DEMO_SPEED = 0.10, 0.05, 0.25
+_DEMO_RADII = (0.14, 0.12)
+_DEMO_LEADER = (2.0, 1.0)
+#: Row 1 on the leader's right (-y), row 2 on its left.
+_DEMO_SIGN = {1: -1.0, 2: 1.0}
 
-    r, eps, speed = 0.10, 0.05, 0.25
-    radii = (0.14, 0.12)
-    s = 2 * r + eps
-    step = speed * dt
-    m = guiders // 2
-    x0, y0 = 2.0, 1.0
-    rows = {1: [f"G{k + 1}" for k in range(m)], 2: [f"G{m + k + 1}" for k in range(m)]}
-    sign = {1: -1.0, 2: 1.0}  # row 1 on the leader's right (-y), row 2 on its left
-    ids = ("L", "P", *rows[1], *rows[2])
-    roles = ("leader", "pusher", *(["guider"] * guiders))
-    index = {rid: i for i, rid in enumerate(ids)}
-    pose = np.zeros((len(ids), 3))
-    pose[0] = (x0, y0, 0.0)
-    pose[1] = (x0 - (m - 1) * s, y0, 0.0)
-    for row in (1, 2):
-        for k, g in enumerate(rows[row]):
-            pose[index[g]] = (x0 - k * s, y0 + sign[row] * s, 0.0)
-    gap = eps / 2
-    o1 = r + radii[0] + gap
-    obj = np.array([[x0 - o1, y0, 0.0], [x0 - o1 - radii[0] - radii[1] - gap, y0, 0.0]])
-    initial_robots, initial_objects = pose.copy(), obj.copy()
-    states = ["stop"] * len(ids)
-    frames: list[Any] = []
-    events: list[tuple[int, float, str, dict[str, Any]]] = []
-    dead: set[str] = set()
 
-    def now() -> float:
-        return round((len(frames) + 1) * dt, 9)
+class _DemoShift:
+    """The fake run as it is made: the team's poses and states, and the frames and
+    events so far. Every step appends its ticks to ``frames``."""
 
-    def emit(cmds: np.ndarray, radio: list[tuple[str, dict[str, Any]]]) -> None:
-        frames.append(
+    def __init__(self, guiders: int, dt: float, kill: str | None) -> None:
+        self.dt, self.kill = dt, kill
+        r, eps = _DEMO_R, _DEMO_EPS
+        self.s = s = 2 * r + eps
+        self.step = _DEMO_SPEED * dt
+        m = guiders // 2
+        x0, y0 = _DEMO_LEADER
+        self.rows = {1: [f"G{k + 1}" for k in range(m)], 2: [f"G{m + k + 1}" for k in range(m)]}
+        self.ids = ("L", "P", *self.rows[1], *self.rows[2])
+        self.roles = ("leader", "pusher", *(["guider"] * guiders))
+        self.index = {rid: i for i, rid in enumerate(self.ids)}
+        self.pose = np.zeros((len(self.ids), 3))
+        self.pose[0] = (x0, y0, 0.0)
+        self.pose[1] = (x0 - (m - 1) * s, y0, 0.0)
+        for row in (1, 2):
+            for k, g in enumerate(self.rows[row]):
+                self.pose[self.index[g]] = (x0 - k * s, y0 + _DEMO_SIGN[row] * s, 0.0)
+        self.gap = gap = eps / 2
+        radii = _DEMO_RADII
+        o1 = r + radii[0] + gap
+        self.obj = np.array(
+            [[x0 - o1, y0, 0.0], [x0 - o1 - radii[0] - radii[1] - gap, y0, 0.0]]
+        )
+        self.initial = (self.pose.copy(), self.obj.copy())
+        self.states = ["stop"] * len(self.ids)
+        self.frames: list[Any] = []
+        self.events: list[tuple[int, float, str, dict[str, Any]]] = []
+        self.dead: set[str] = set()
+
+    def now(self) -> float:
+        return round((len(self.frames) + 1) * self.dt, 9)
+
+    def emit(self, cmds: np.ndarray, radio: list[tuple[str, dict[str, Any]]]) -> None:
+        self.frames.append(
             TickFrame(
-                tick=len(frames),
-                time=now(),
-                robot_poses=pose.copy(),
-                object_poses=obj.copy(),
-                states=tuple(states),
+                tick=len(self.frames),
+                time=self.now(),
+                robot_poses=self.pose.copy(),
+                object_poses=self.obj.copy(),
+                states=tuple(self.states),
                 commands=cmds,
                 radio=tuple(radio),
             )
         )
 
-    def leader_says() -> tuple[str, dict[str, Any]]:
-        return ("L", {"kind": "leader", "gamma": 0.0, "phi": 0.0, "state": states[0]})
+    def order(self, tail: str, state: str) -> None:
+        """The event of the leader ordering ``tail`` into ``state``."""
+        self.events.append(
+            (len(self.frames), self.now(), "order", {"from": "L", "to": tail, "state": state})
+        )
 
-    def trip(g: int, row: int, target_x: float) -> tuple[list[np.ndarray], int]:
+    def leader_says(self) -> tuple[str, dict[str, Any]]:
+        return ("L", {"kind": "leader", "gamma": 0.0, "phi": 0.0, "state": self.states[0]})
+
+    def trip(self, g: int, row: int, target_x: float) -> tuple[list[np.ndarray], int]:
         """A tail guider's poses round its row to the slot beside the leader at
         ``target_x``, and the index where lining-up starts."""
-        xa, ya = pose[g][0], pose[g][1]
-        sg = sign[row]
+        s, step, y0 = self.s, self.step, _DEMO_LEADER[1]
+        xa, ya = self.pose[g][0], self.pose[g][1]
+        sg = _DEMO_SIGN[row]
         lane, slot = y0 + sg * 2 * s, y0 + sg * s
         # out round the tail: a quarter circle onto the outer lane, heading +x at its end
         out = [
@@ -483,108 +536,136 @@ def demo_run(
         poses[-1][2] = 0.0
         return poses, len(follow)
 
-    for cyc in range(cycles):
-        # The leader has guiders on both sides (E1^L): it moves on by one spacing.
-        states[0] = "moving-to-the-goal"
-        n = int(round(s / step))
+    def cycle(self, cyc: int) -> None:
+        """One circular shift: the leader moves on, both tails go round to beside it
+        while the pusher closes up, and the tails become their rows' heads."""
+        target = self.leader_moves_on()
+        tails = self.order_tails(target)
+        self.shift(tails, cyc)
+        for row, tail, _, _ in tails:
+            self.states[self.index[tail]] = "stop"
+            self.rows[row].remove(tail)
+            self.rows[row].insert(0, tail)
+        self.states[1] = "stop"
+
+    def leader_moves_on(self) -> float:
+        """The leader has guiders on both sides (E1^L): it moves on by one spacing;
+        returns where it stops."""
+        self.states[0] = "moving-to-the-goal"
+        n = int(round(self.s / self.step))
         for _ in range(n):
-            cmds = np.zeros((len(ids), 2))
-            cmds[0] = (speed, 0.0)
-            pose[0][0] += s / n
-            emit(cmds, [leader_says()])
-        states[0] = "stop"
-        target = float(pose[0][0])
-        # Nothing beside it now (E2^L): it orders both tails to follow their rows (E1^G).
+            cmds = np.zeros((len(self.ids), 2))
+            cmds[0] = (_DEMO_SPEED, 0.0)
+            self.pose[0][0] += self.s / n
+            self.emit(cmds, [self.leader_says()])
+        self.states[0] = "stop"
+        return float(self.pose[0][0])
+
+    def order_tails(self, target: float) -> list[tuple[int, str, list[np.ndarray], int]]:
+        """Nothing beside the leader now (E2^L): it orders both tails to follow their
+        rows (E1^G). Per row: (row, tail, its trip, where its lining-up starts)."""
         tails = []
         for row in (1, 2):
-            while rows[row][-1] in dead:
-                rows[row].pop()
-            tail = rows[row][-1]
-            path, lining = trip(index[tail], row, target)
+            while self.rows[row][-1] in self.dead:
+                self.rows[row].pop()
+            tail = self.rows[row][-1]
+            path, lining = self.trip(self.index[tail], row, target)
             tails.append((row, tail, path, lining))
-            events.append(
-                (
-                    len(frames),
-                    now(),
-                    "order",
-                    {"from": "L", "to": tail, "state": "following-in-contact"},
-                )
-            )
-            states[index[tail]] = "following-in-contact"
-        p_start = float(pose[1][0])
-        for k in range(max(len(p) for _, _, p, _ in tails)):
-            cmds = np.zeros((len(ids), 2))
-            radio = [leader_says()]
-            for _, tail, path, lining in tails:
-                i = index[tail]
-                if k == lining:  # near p1 / p2 (E2^G): the leader orders lining-up
-                    states[i] = "lining-up"
-                    events.append(
-                        (
-                            len(frames),
-                            now(),
-                            "order",
-                            {"from": "L", "to": tail, "state": "lining-up"},
-                        )
-                    )
-                    radio.append(("L", {"kind": "order", "to": tail, "state": "lining-up"}))
-                if k < len(path):
-                    d = path[k] - pose[i]
-                    pose[i] = path[k]
-                    cmds[i] = (math.hypot(d[0], d[1]) / dt, math.remainder(d[2], math.tau) / dt)
-                else:
-                    states[i] = "stop"
-            # The pusher's sides opened when the tails left (E2^P): it pushes one spacing.
-            if pose[1][0] < p_start + s - 1e-9:
-                states[1] = "pushing"
-                dx = min(step, p_start + s - pose[1][0])
-                pose[1][0] += dx
-                cmds[1] = (dx / dt, 0.0)
-                old = obj[:, 0].copy()
-                obj[1, 0] = max(obj[1, 0], pose[1][0] + r + radii[1] + gap)
-                obj[0, 0] = max(obj[0, 0], obj[1, 0] + radii[0] + radii[1] + gap)
-                obj[:, 2] -= (obj[:, 0] - old) / np.array(radii)  # rolling
-            else:
-                states[1] = "stop"
-            if kill is not None and cyc == 1 and k == 10 and kill not in dead:
-                dead.add(kill)
-                states[index[kill]] = "dead"
-                events.append((len(frames), now(), "kill", {"robot": kill}))
-            emit(cmds, radio)
-        for row, tail, _, _ in tails:
-            states[index[tail]] = "stop"
-            rows[row].remove(tail)
-            rows[row].insert(0, tail)
-        states[1] = "stop"
-    t_end = frames[-1].time
-    events.append((len(frames) - 1, t_end, "success", {"objects_in_goal": len(obj)}))
-    # As the world loop does: the t = 0 poses the scenario resolves to, then every tick.
-    from world_server.recorder import initial_poses
+            self.order(tail, "following-in-contact")
+            self.states[self.index[tail]] = "following-in-contact"
+        return tails
 
-    h = TrajectoryHash()
-    h.update(
-        *(initial_poses(DEMO_SCENARIO, ids, ("O1", "O2")) or (initial_robots, initial_objects))
-    )
-    for f in frames:
-        h.update(f.robot_poses, f.object_poses)
-    summary = {
-        "success": True,
-        "reason": "every object within the goal radius",
-        "time": t_end,
-        "ticks": len(frames),
-        "trajectory_sha256": h.hexdigest(),
-        "dropped_packets": {"malformed": 0, "stale": 3, "timeouts": 0},
-    }
-    return DemoRun(
-        DEMO_SCENARIO,
-        "demo-two-rows",
-        ids,
-        roles,
-        ("O1", "O2"),
-        tuple(frames),
-        tuple(events),
-        summary,
-    )
+    def shift(self, tails: list[tuple[int, str, list[np.ndarray], int]], cyc: int) -> None:
+        """The tails' trips, tick by tick, the pusher closing up behind the objects;
+        in the second cycle ``kill`` dies on the way."""
+        p_start = float(self.pose[1][0])
+        for k in range(max(len(p) for _, _, p, _ in tails)):
+            cmds = np.zeros((len(self.ids), 2))
+            radio = [self.leader_says()]
+            for _, tail, path, lining in tails:
+                self.tail_step(tail, path, lining, k, cmds, radio)
+            self.pusher_step(p_start, cmds)
+            kill = self.kill
+            if kill is not None and cyc == 1 and k == 10 and kill not in self.dead:
+                self.dead.add(kill)
+                self.states[self.index[kill]] = "dead"
+                self.events.append((len(self.frames), self.now(), "kill", {"robot": kill}))
+            self.emit(cmds, radio)
+
+    def tail_step(
+        self, tail: str, path: list[np.ndarray], lining: int, k: int, cmds: np.ndarray,
+        radio: list[tuple[str, dict[str, Any]]],
+    ) -> None:
+        """Tick ``k`` of a tail's trip."""
+        i = self.index[tail]
+        if k == lining:  # near p1 / p2 (E2^G): the leader orders lining-up
+            self.states[i] = "lining-up"
+            self.order(tail, "lining-up")
+            radio.append(("L", {"kind": "order", "to": tail, "state": "lining-up"}))
+        if k < len(path):
+            d = path[k] - self.pose[i]
+            self.pose[i] = path[k]
+            cmds[i] = (math.hypot(d[0], d[1]) / self.dt, math.remainder(d[2], math.tau) / self.dt)
+        else:
+            self.states[i] = "stop"
+
+    def pusher_step(self, p_start: float, cmds: np.ndarray) -> None:
+        """The pusher's sides opened when the tails left (E2^P): it pushes one spacing
+        on from ``p_start``, a step a tick, the objects rolling ahead of it."""
+        pose, obj, radii, gap = self.pose, self.obj, _DEMO_RADII, self.gap
+        if pose[1][0] < p_start + self.s - 1e-9:
+            self.states[1] = "pushing"
+            dx = min(self.step, p_start + self.s - pose[1][0])
+            pose[1][0] += dx
+            cmds[1] = (dx / self.dt, 0.0)
+            old = obj[:, 0].copy()
+            obj[1, 0] = max(obj[1, 0], pose[1][0] + _DEMO_R + radii[1] + gap)
+            obj[0, 0] = max(obj[0, 0], obj[1, 0] + radii[0] + radii[1] + gap)
+            obj[:, 2] -= (obj[:, 0] - old) / np.array(radii)  # rolling
+        else:
+            self.states[1] = "stop"
+
+    def finish(self) -> DemoRun:
+        """The run's success and its summary, as the world loop would give them."""
+        t_end = self.frames[-1].time
+        self.events.append(
+            (len(self.frames) - 1, t_end, "success", {"objects_in_goal": len(self.obj)})
+        )
+        # As the world loop does: the t = 0 poses the scenario resolves to, then every tick.
+        h = TrajectoryHash()
+        h.update(*(initial_poses(DEMO_SCENARIO, self.ids, ("O1", "O2")) or self.initial))
+        for f in self.frames:
+            h.update(f.robot_poses, f.object_poses)
+        summary = {
+            "success": True,
+            "reason": "every object within the goal radius",
+            "time": t_end,
+            "ticks": len(self.frames),
+            "trajectory_sha256": h.hexdigest(),
+            "dropped_packets": {"malformed": 0, "stale": 3, "timeouts": 0},
+        }
+        return DemoRun(
+            DEMO_SCENARIO,
+            "demo-two-rows",
+            self.ids,
+            self.roles,
+            ("O1", "O2"),
+            tuple(self.frames),
+            tuple(self.events),
+            summary,
+        )
+
+
+def demo_run(
+    cycles: int = 19, guiders: int = 10, dt: float = 0.05, kill: str | None = None
+) -> DemoRun:
+    """The fake run: ``cycles`` shifts of the formation. ``kill`` names a guider
+    that dies (state ``dead``, its body stays put) during the second cycle; it
+    must not be a row's tail then (G3 is safe)."""
+    shift = _DemoShift(guiders, dt, kill)
+    for cyc in range(cycles):
+        shift.cycle(cyc)
+    return shift.finish()
 
 
 def feed(sink: Any, run: DemoRun, *, close: bool = True) -> None:
