@@ -20,6 +20,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Polygon, Rectangle
+from matplotlib.text import Text
 from swarm_tools.record import Record
 
 from world_server.recorder import (
@@ -297,24 +298,42 @@ class TeamArtists:
         self.record = record
         self.gammas = leader_gammas(record) if vedf else None
         self.leader = record.roles.index("leader") if "leader" in record.roles else None
-        g = record.geometry
-        r = g.robot_radius
         self.trail_ticks = 0
         if trail > 0 and record.n_ticks > 1:
             dt = float(np.median(np.diff(record.times)))
             self.trail_ticks = max(1, int(round(trail / dt)))
         role_c = colours(record)
-        self.trails: list[Line2D] = []
+        # Drawn in this order: artists of equal zorder stack in the order they were added.
+        self.trails = self._add_trails(ax, role_c, animated)
+        self.objects, self.object_labels = self._add_objects(ax, font_size, animated)
+        self.bodies, self.headings, self.labels = self._add_robots(
+            ax, role_c, font_size, animated
+        )
+        self.vedf: Line2D | None = None
+        self.vedf_labels: list[Text] = []
+        if vedf:
+            self.vedf, self.vedf_labels = self._add_vedf(ax, font_size, animated)
+
+    def _add_trails(self, ax: Axes, role_c: Sequence[Any], animated: bool) -> list[Line2D]:
+        """A trail line a robot in its role's colour, if trails are drawn."""
+        trails: list[Line2D] = []
         if self.trail_ticks:
             for rc in role_c:
                 (ln,) = ax.plot(
                     [], [], color=rc, linewidth=0.8, alpha=0.55, zorder=2, animated=animated
                 )
-                self.trails.append(ln)
-        self.objects: list[Circle] = []
-        self.object_labels = []
-        for j, oid in enumerate(record.object_ids):
-            ro = g.object_radii[j] if j < len(g.object_radii) else r
+                trails.append(ln)
+        return trails
+
+    def _add_objects(
+        self, ax: Axes, font_size: float, animated: bool
+    ) -> tuple[list[Circle], list[Text]]:
+        """A disc of its radius and an id label an object."""
+        g = self.record.geometry
+        objects: list[Circle] = []
+        labels: list[Text] = []
+        for j, oid in enumerate(self.record.object_ids):
+            ro = g.object_radii[j] if j < len(g.object_radii) else g.robot_radius
             oc = Circle(
                 (0, 0),
                 ro,
@@ -325,8 +344,8 @@ class TeamArtists:
                 animated=animated,
             )
             ax.add_patch(oc)
-            self.objects.append(oc)
-            self.object_labels.append(
+            objects.append(oc)
+            labels.append(
                 ax.text(
                     0,
                     0,
@@ -340,10 +359,17 @@ class TeamArtists:
                     clip_on=True,
                 )
             )
-        self.bodies: list[Circle] = []
-        self.headings: list[Line2D] = []
-        self.labels = []
-        for k, rid in enumerate(record.robot_ids):
+        return objects, labels
+
+    def _add_robots(
+        self, ax: Axes, role_c: Sequence[Any], font_size: float, animated: bool
+    ) -> tuple[list[Circle], list[Line2D], list[Text]]:
+        """A body edged in its role's colour, a heading tick and an id label a robot."""
+        r = self.record.geometry.robot_radius
+        bodies: list[Circle] = []
+        headings: list[Line2D] = []
+        labels: list[Text] = []
+        for k, rid in enumerate(self.record.robot_ids):
             body = Circle(
                 (0, 0),
                 r,
@@ -354,7 +380,7 @@ class TeamArtists:
                 animated=animated,
             )
             ax.add_patch(body)
-            self.bodies.append(body)
+            bodies.append(body)
             (ln,) = ax.plot(
                 [],
                 [],
@@ -364,8 +390,8 @@ class TeamArtists:
                 animated=animated,
                 solid_capstyle="round",
             )
-            self.headings.append(ln)
-            self.labels.append(
+            headings.append(ln)
+            labels.append(
                 ax.text(
                     0,
                     0,
@@ -379,35 +405,39 @@ class TeamArtists:
                     clip_on=True,
                 )
             )
-        self.vedf: Line2D | None = None
-        self.vedf_labels = []
-        if vedf:
-            (self.vedf,) = ax.plot(
-                [],
-                [],
-                linestyle="none",
-                marker="x",
-                markersize=5,
-                markeredgewidth=1.4,
-                color=VEDF_COLOUR,
-                zorder=7,
-                animated=animated,
-            )
-            for name in ("p1", "p2"):
-                self.vedf_labels.append(
-                    ax.text(
-                        0,
-                        0,
-                        name,
-                        fontsize=max(font_size - 1, 4),
-                        color=VEDF_COLOUR,
-                        zorder=7,
-                        ha="center",
-                        va="center",
-                        animated=animated,
-                        clip_on=True,
-                    )
+        return bodies, headings, labels
+
+    @staticmethod
+    def _add_vedf(ax: Axes, font_size: float, animated: bool) -> tuple[Line2D, list[Text]]:
+        """The markers of the VEDF points p1, p2 and their labels."""
+        (points,) = ax.plot(
+            [],
+            [],
+            linestyle="none",
+            marker="x",
+            markersize=5,
+            markeredgewidth=1.4,
+            color=VEDF_COLOUR,
+            zorder=7,
+            animated=animated,
+        )
+        labels: list[Text] = []
+        for name in ("p1", "p2"):
+            labels.append(
+                ax.text(
+                    0,
+                    0,
+                    name,
+                    fontsize=max(font_size - 1, 4),
+                    color=VEDF_COLOUR,
+                    zorder=7,
+                    ha="center",
+                    va="center",
+                    animated=animated,
+                    clip_on=True,
                 )
+            )
+        return points, labels
 
     def artists(self) -> list[Artist]:
         out: list[Artist] = [*self.trails, *self.objects, *self.bodies, *self.headings]
