@@ -555,6 +555,53 @@ class _Builder:
         if fmt != FORMAT:
             self.fail("format", f"unsupported format {fmt}; this project reads format {FORMAT}")
         self.keys(data, "", _TOP_KEYS)
+        name, description, seed, max_time = self.header(data)
+        method = self.method(data)
+        size, dt, substeps = self.world(data, max_time)
+        goal_pos, goal_radius = self.goal(data, size)
+        params = self.robot(self.table(data, "", "robot", False) or {})
+        leader, heading, guiders, spacing = self.formation(data, params, size)
+        robots = resolve_formation(leader, heading, guiders, params, spacing)
+        ids = tuple(r.id for r in robots)
+        objects_in = self.objects_in(data)
+        obstacles, obstacle_keys = self.obstacles(data, size)
+        faults = self.faults(self.table(data, "", "faults", False) or {}, ids)
+
+        # -- geometry at t = 0 ---------------------------------------------
+        self.check_robots(robots, params, size, guiders)
+        objects = self.place_objects(
+            objects_in, robots, params, leader, heading, guiders, size, spacing
+        )
+        self.check_obstacles_clear(obstacles, obstacle_keys, robots, objects, params.radius)
+
+        return Scenario(
+            name=name,
+            source=self.source,
+            description=description,
+            seed=seed,
+            max_time=max_time,
+            size=size,
+            dt=dt,
+            physics_substeps=substeps,
+            goal=goal_pos,
+            goal_radius=goal_radius,
+            robot=params,
+            formation_leader=leader,
+            formation_heading=heading,
+            guiders=guiders,
+            robots=robots,
+            objects=objects,
+            obstacles=tuple(obstacles),
+            faults=faults,
+            text=text,
+            overrides=overrides,
+            formation_spacing=spacing,
+            warnings=tuple(self.warnings),
+            method=method,
+        )
+
+    def header(self, data: Mapping[str, object]) -> tuple[str, str, int, float]:
+        """The top level's ``name``, ``description``, ``seed`` and ``max_time``."""
         name = self.field(data, "", "name", "str")
         if not _NAME.fullmatch(name):
             self.fail(
@@ -567,8 +614,13 @@ class _Builder:
         if seed < 0:
             self.fail("seed", f"must be >= 0 (it seeds numpy's generator), got {seed}")
         max_time = self.field(data, "", "max_time", "positive")
-        method = self.method(data)
+        return name, description, seed, max_time
 
+    def world(
+        self, data: Mapping[str, object], max_time: float
+    ) -> tuple[tuple[float, float], float, int]:
+        """``[world]``: the arena's size, dt (at most :data:`MAX_TICKS` of them in
+        ``max_time``) and the physics substeps."""
         world = self.table(data, "", "world", True) or {}
         self.keys(world, "world", _WORLD_KEYS)
         size = self.field(world, "world", "size", "pair")
@@ -586,7 +638,12 @@ class _Builder:
         )
         if substeps < 1:
             self.fail("world.physics_substeps", f"must be >= 1, got {substeps}")
+        return size, dt, substeps
 
+    def goal(
+        self, data: Mapping[str, object], size: tuple[float, float]
+    ) -> tuple[tuple[float, float], float]:
+        """``[goal]``: its position, inside the arena, and its radius."""
         goal = self.table(data, "", "goal", True) or {}
         self.keys(goal, "goal", _GOAL_KEYS)
         goal_pos = self.field(goal, "goal", "position", "pair")
@@ -596,9 +653,14 @@ class _Builder:
                 f"{_pt(goal_pos)} lies outside the {size[0]:g} x {size[1]:g} m arena",
             )
         goal_radius = self.field(goal, "goal", "radius", "positive")
+        return goal_pos, goal_radius
 
-        params = self.robot(self.table(data, "", "robot", False) or {})
-
+    def formation(
+        self, data: dict[str, Any], params: RobotParams, size: tuple[float, float]
+    ) -> tuple[tuple[float, float], float, int, float | None]:
+        """``[formation]``: the leader's position, the heading, the number of guiders
+        and the row spacing (given, derived, or None for the default), rows that fit
+        in the arena."""
         formation = self.table(data, "", "formation", True) or {}
         self.keys(formation, "formation", _FORMATION_KEYS)
         leader = self.field(formation, "formation", "leader", "pair")
@@ -628,9 +690,12 @@ class _Builder:
                 f"rows of {guiders // 2} robots at {row_spacing(params, spacing):g} m spacing "
                 f"are {length:g} m long, longer than the arena",
             )
-        robots = resolve_formation(leader, heading, guiders, params, spacing)
-        ids = tuple(r.id for r in robots)
+        return leader, heading, guiders, spacing
 
+    def objects_in(
+        self, data: Mapping[str, object]
+    ) -> list[tuple[float, tuple[float, float] | None, float]]:
+        """Each ``[[objects]]`` table (at least one): radius, position if given, mass."""
         raw_objects = self.tables(data, "objects")
         if not raw_objects:
             self.fail("objects", "at least one [[objects]] table is required")
@@ -642,29 +707,37 @@ class _Builder:
             position = self.field(obj, path, "position", "pair", None)
             mass = self.field(obj, path, "mass", "positive", OBJECT_MASS_DEFAULT)
             objects_in.append((radius, position, mass))
+        return objects_in
 
+    def obstacles(
+        self, data: Mapping[str, object], size: tuple[float, float]
+    ) -> tuple[list[tuple[tuple[float, float], ...]], list[str]]:
+        """Each ``[[obstacles]]`` table as a polygon, and the key it was given by."""
         obstacles: list[tuple[tuple[float, float], ...]] = []
         obstacle_keys: list[str] = []
         for i, obs in enumerate(self.tables(data, "obstacles")):
             poly, key = self.obstacle(obs, f"obstacles[{i}]", size)
             obstacles.append(poly)
             obstacle_keys.append(key)
+        return obstacles, obstacle_keys
 
-        faults = self.faults(self.table(data, "", "faults", False) or {}, ids)
-
-        # -- geometry at t = 0 ---------------------------------------------
-        self.check_robots(robots, params, size, guiders)
-        objects = self.place_objects(
-            objects_in, robots, params, leader, heading, guiders, size, spacing
-        )
+    def check_obstacles_clear(
+        self,
+        obstacles: Sequence[tuple[tuple[float, float], ...]],
+        obstacle_keys: Sequence[str],
+        robots: Sequence[RobotSpec],
+        objects: Sequence[ObjectSpec],
+        robot_radius: float,
+    ) -> None:
+        """Refuse an obstacle that overlaps a robot or an object at t = 0."""
         for i, poly in enumerate(obstacles):
             where = f"obstacles[{i}].{obstacle_keys[i]}"
             for rb in robots:
-                if circle_hits_polygon((rb.x, rb.y), params.radius, poly):
+                if circle_hits_polygon((rb.x, rb.y), robot_radius, poly):
                     self.fail(
                         where,
                         f"overlaps robot {rb.id} at t = 0 (robot at {_pt((rb.x, rb.y))}, "
-                        f"r = {params.radius:g} m); move the obstacle or the formation",
+                        f"r = {robot_radius:g} m); move the obstacle or the formation",
                     )
             for ob in objects:
                 if circle_hits_polygon((ob.x, ob.y), ob.radius, poly):
@@ -673,32 +746,6 @@ class _Builder:
                         f"overlaps object {ob.id} at t = 0 (object at {_pt((ob.x, ob.y))}, "
                         f"r = {ob.radius:g} m); move the obstacle or the object",
                     )
-
-        return Scenario(
-            name=name,
-            source=self.source,
-            description=description,
-            seed=seed,
-            max_time=max_time,
-            size=size,
-            dt=dt,
-            physics_substeps=substeps,
-            goal=goal_pos,
-            goal_radius=goal_radius,
-            robot=params,
-            formation_leader=leader,
-            formation_heading=heading,
-            guiders=guiders,
-            robots=robots,
-            objects=objects,
-            obstacles=tuple(obstacles),
-            faults=faults,
-            text=text,
-            overrides=overrides,
-            formation_spacing=spacing,
-            warnings=tuple(self.warnings),
-            method=method,
-        )
 
     def method(self, data: Mapping[str, object]) -> str:
         """The project's optional ``method`` (default the paper's, ``eoh2022``)."""
