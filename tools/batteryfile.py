@@ -12,7 +12,6 @@ guider), its method and seed, and its swept values.
 
 from __future__ import annotations
 
-import difflib
 import itertools
 import re
 import tomllib
@@ -23,7 +22,7 @@ from typing import Any, TypeGuard
 
 from swarm_tools.engine import DEFAULT_METHOD, RunSpec
 
-from world_server.scenario import ScenarioError, builtin_names, load_scenario
+from world_server.scenario import ScenarioError, builtin_names, load_scenario, unknown_field
 
 FORMAT = 1
 #: A battery beyond this many runs is a typo in a product, not a plan.
@@ -92,12 +91,9 @@ class _Reader:
         return BatteryError(self.source, where, problem)
 
     def keys(self, table: Mapping[str, Any], where: str, known: Sequence[str]) -> None:
-        for key in table:
-            if key not in known:
-                close = difflib.get_close_matches(key, known, n=1)
-                hint = f"; did you mean '{close[0]}'?" if close else ""
-                path = f"{where}.{key}" if where else key
-                raise self.fail(path, f"unknown field{hint} (known here: {', '.join(known)})")
+        unknown = unknown_field(table, where, known)
+        if unknown is not None:
+            raise self.fail(*unknown)
 
     def string(self, table: Mapping[str, Any], where: str, key: str,
                default: str | None = None) -> str:

@@ -388,6 +388,20 @@ def _join(path: str, key: str) -> str:
     return f"{path}.{key}" if path else key
 
 
+def unknown_field(
+    table: Mapping[str, object], path: str, known: Sequence[str]
+) -> tuple[str, str] | None:
+    """The first key of ``table`` (at ``path``) not in ``known``, as the field to name
+    and the problem to say (``unknown field; did you mean '...'? (known here: ...)``),
+    or None if every key is known. The scenario and battery loaders both check so."""
+    for key in table:
+        if key not in known:
+            close = difflib.get_close_matches(key, known, n=1)
+            hint = f"; did you mean '{close[0]}'?" if close else ""
+            return _join(path, key), f"unknown field{hint} (known here: {', '.join(known)})"
+    return None
+
+
 def _describe(value: object) -> str:
     if isinstance(value, bool):
         return f"boolean {str(value).lower()}"
@@ -425,14 +439,9 @@ class _Builder:
     # -- typed readers -----------------------------------------------------
 
     def keys(self, table: Mapping[str, object], path: str, known: Sequence[str]) -> None:
-        for key in table:
-            if key not in known:
-                close = difflib.get_close_matches(key, known, n=1)
-                hint = f"; did you mean '{close[0]}'?" if close else ""
-                self.fail(
-                    _join(path, key),
-                    f"unknown field{hint} (known here: {', '.join(known)})",
-                )
+        unknown = unknown_field(table, path, known)
+        if unknown is not None:
+            self.fail(*unknown)
 
     def get(
         self, table: Mapping[str, object], path: str, key: str, required: bool,
