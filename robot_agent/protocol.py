@@ -40,9 +40,9 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
-from typing import Annotated, Any
+from typing import Annotated, Any, TypeVar
 
 import msgpack
 import msgspec
@@ -71,6 +71,8 @@ DROP_KINDS = ("malformed", "version", "missing", "nonfinite", "unknown_id", "sta
 MAX_PACKET = 1 << 20
 
 _isfinite = math.isfinite
+
+_R = TypeVar("_R")
 
 
 class PacketError(ValueError):
@@ -313,17 +315,7 @@ def _judge_sense(data: bytes) -> SensePacket:
     tick = _tick(obj)
     time = _num(obj, "time")
     ranges = _floats(_field(obj, "ranges"), "ranges")
-    nbrs_raw = _field(obj, "nbrs")
-    if not isinstance(nbrs_raw, list):
-        raise PacketError("malformed", "nbrs is not a list")
-    nbrs = []
-    for n in nbrs_raw:
-        if type(n) is not list or len(n) != 3 or type(n[0]) is not str:
-            raise PacketError("malformed", "nbrs entry is not [id, distance, bearing]")
-        rid, d, b = n
-        if type(d) is not float or type(b) is not float or not _isfinite(d + b):
-            d, b = _floats(n[1:], "nbrs")
-        nbrs.append(Neighbour(rid, d, b))
+    nbrs = _judge_ranged(_field(obj, "nbrs"), "nbrs", Neighbour)
     heading = _num(obj, "heading")
     odom = _floats(_field(obj, "odom"), "odom")
     if len(odom) != 2:
@@ -350,7 +342,7 @@ def _judge_sense(data: bytes) -> SensePacket:
         tick=tick,
         time=time,
         ranges=ranges,
-        neighbours=tuple(nbrs),
+        neighbours=nbrs,
         heading=heading,
         v=odom[0],
         omega=odom[1],
@@ -365,14 +357,22 @@ def _judge_sightings(raw: Any) -> tuple[ObjectSighting, ...] | None:
     """The ``objs`` field of a sense packet, checked as ``nbrs`` is (absent: ``None``)."""
     if raw is None:
         return None
+    return _judge_ranged(raw, "objs", ObjectSighting)
+
+
+def _judge_ranged(raw: Any, name: str, make: Callable[[str, float, float], _R]) -> tuple[_R, ...]:
+    """A list of ``[id, distance, bearing]`` entries (``nbrs``, ``objs``), each made
+    into ``make(id, distance, bearing)``; raises the kind of what is wrong."""
     if not isinstance(raw, list):
-        raise PacketError("malformed", "objs is not a list")
+        raise PacketError("malformed", f"{name} is not a list")
     out = []
-    for o in raw:
-        if type(o) is not list or len(o) != 3 or type(o[0]) is not str:
-            raise PacketError("malformed", "objs entry is not [id, distance, bearing]")
-        d, b = _floats(o[1:], "objs")
-        out.append(ObjectSighting(o[0], d, b))
+    for n in raw:
+        if type(n) is not list or len(n) != 3 or type(n[0]) is not str:
+            raise PacketError("malformed", f"{name} entry is not [id, distance, bearing]")
+        rid, d, b = n
+        if type(d) is not float or type(b) is not float or not _isfinite(d + b):
+            d, b = _floats(n[1:], name)
+        out.append(make(rid, d, b))
     return tuple(out)
 
 
