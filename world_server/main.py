@@ -18,7 +18,10 @@ import json
 import logging
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from world_server.scenario import Scenario
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -56,21 +59,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     import zenoh
 
-    from robot_agent.zenoh_link import (
-        ZenohConfigError,
-        init_zenoh_log,
-        make_config,
-        open_session,
-    )
+    from robot_agent.zenoh_link import ZenohConfigError, init_zenoh_log, open_session
     from world_server.loop import LoopOptions
     from world_server.server import StartupError, serve
 
     try:
-        if args.connect:
-            conf = make_config("client", connect=args.connect, config_file=args.zenoh_config)
-        else:
-            conf = make_config("router", listen=args.listen or ["tcp/127.0.0.1:7447"],
-                               config_file=args.zenoh_config)
+        conf = _zenoh_config(args)
     except ZenohConfigError as exc:
         print(f"world-server: {exc}", file=sys.stderr)
         return 2
@@ -78,15 +72,7 @@ def main(argv: list[str] | None = None) -> int:
 
     stop = StopOnSignal("world-server").install()
     init_zenoh_log()  # with RUST_LOG set: Zenoh's log (an embedded router's denials) on stderr
-    sinks: list[Any] = []
-    if args.record:
-        from world_server.recorder import McapRecorder
-
-        Path(args.record).parent.mkdir(parents=True, exist_ok=True)
-        rec = McapRecorder(Path(args.record))
-        rec.start(scenario.text, scenario.name, [r.id for r in scenario.robots],
-                  [r.role for r in scenario.robots], [o.id for o in scenario.objects])
-        sinks.append(rec)
+    sinks = _record_sinks(args, scenario)
     summary: dict[str, Any] | None = None
     try:
         # A client may start before its router (Compose starts services in order,
@@ -99,12 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     from swarm_tools.progress import RunProgress
 
     run = args.run_name or scenario.name
-    endpoints = args.connect or args.listen or ["tcp/127.0.0.1:7447"]
-    ids = scenario.robot_ids()
-    logging.info("run %s: waiting for %d robots on %s: %s", run, len(ids),
-                 ", ".join(endpoints), " ".join(ids))
-    logging.info("start each with: robot-agent --run %s --id ID --connect %s", run,
-                 endpoints[0].replace("0.0.0.0", "<this-host>"))
+    _log_waiting(args, scenario, run)
     progress = RunProgress(scenario.max_time, [o.id for o in scenario.objects], quiet=args.quiet)
     try:
         summary = serve(scenario, session, run,
@@ -121,6 +102,46 @@ def main(argv: list[str] | None = None) -> int:
             sink.close(summary or {"success": False, "reason": "crashed"})
         session.close()
     summary.update(mode="processes", clock=args.clock, processes=0, record=args.record)
+    _print_summary(args, scenario, summary)
+    return stop.leave_if_stopped(0 if summary["success"] else 1)
+
+
+def _zenoh_config(args: argparse.Namespace) -> Any:
+    """A client's config with ``--connect``, else an embedded router's."""
+    from robot_agent.zenoh_link import make_config
+
+    if args.connect:
+        return make_config("client", connect=args.connect, config_file=args.zenoh_config)
+    return make_config("router", listen=args.listen or ["tcp/127.0.0.1:7447"],
+                       config_file=args.zenoh_config)
+
+
+def _record_sinks(args: argparse.Namespace, scenario: Scenario) -> list[Any]:
+    """With ``--record``: the recorder, its run started; else none."""
+    sinks: list[Any] = []
+    if args.record:
+        from world_server.recorder import McapRecorder
+
+        Path(args.record).parent.mkdir(parents=True, exist_ok=True)
+        rec = McapRecorder(Path(args.record))
+        rec.start(scenario.text, scenario.name, [r.id for r in scenario.robots],
+                  [r.role for r in scenario.robots], [o.id for o in scenario.objects])
+        sinks.append(rec)
+    return sinks
+
+
+def _log_waiting(args: argparse.Namespace, scenario: Scenario, run: str) -> None:
+    """Say which robots the world waits for, where, and how to start them."""
+    endpoints = args.connect or args.listen or ["tcp/127.0.0.1:7447"]
+    ids = scenario.robot_ids()
+    logging.info("run %s: waiting for %d robots on %s: %s", run, len(ids),
+                 ", ".join(endpoints), " ".join(ids))
+    logging.info("start each with: robot-agent --run %s --id ID --connect %s", run,
+                 endpoints[0].replace("0.0.0.0", "<this-host>"))
+
+
+def _print_summary(args: argparse.Namespace, scenario: Scenario, summary: dict[str, Any]) -> None:
+    """The summary on stdout: JSON with ``--json``, else the outcome and the record."""
     if args.json:
         print(json.dumps(summary))
     else:
@@ -128,7 +149,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{scenario.name}: {ok} ({summary['reason']}) after {summary['sim_time_s']:.2f} s, "
               f"trajectory_sha256 {summary['trajectory_sha256']}")
         print(f"  record: {args.record}" if args.record else "  record: none (--record PATH)")
-    return stop.leave_if_stopped(0 if summary["success"] else 1)
 
 
 if __name__ == "__main__":
