@@ -360,6 +360,10 @@ def results_markdown(battery: Battery, rows: list[dict[str, Any]], command: str,
     out += ["## By method", "", *md_table(
         ["method", *STAT_HEAD],
         ([st.rows[0]["method"], *st.cells()] for st in grouped(rows, "method").values())), ""]
+    out += ["## By block", "", *md_table(
+        ["block", "method", *STAT_HEAD],
+        ([st.rows[0]["block"], st.rows[0]["method"], *st.cells()]
+         for st in grouped(rows, "block", "method").values())), ""]
     for block in battery.blocks:
         out += _block_section(battery, block, [r for r in rows if r["block"] == block])
     out += _param_section(rows, figures)

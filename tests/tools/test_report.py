@@ -235,6 +235,8 @@ def test_the_page_groups_replicates_and_keeps_failed_runs_apart() -> None:
     page = results_markdown(battery, rows, "swarm report t.toml", "code", {})
     line = "| s | 0.1 | eoh2022 | 3 | 2 | 67 % | 21-94 % | 15.0 | 20.0 | 1 | 6 | 2 | 1 |"
     assert line in page
+    overview = page.split("## By block")[1].split("\n## ")[0]
+    assert "| b | eoh2022 | 3 | 2 | 67 % | 21-94 % | 15.0 | 20.0 | 1 | 6 | 2 | 1 |" in overview
     assert "With `max_time = 99`." in page
     assert "- s, seed 2, eoh2022, faults.radio_loss = 0.1: max_time (to goal: 1.50 m)" in page
     assert "- b: s, seed 3, eoh2022: lost: its worker died" in page
