@@ -17,7 +17,12 @@ from robot_agent.controllers.leader.guards import sole_flank, walled_run
 from robot_agent.controllers.leader.lanes import gap_clear, lane_clear, robots_clear, route_lane
 from robot_agent.controllers.leader.radio_graph import RadioGraph, hanging
 from robot_agent.controllers.leader.state import LeaderState, SlotPick
-from robot_agent.controllers.leader.tactics.alternating import pick_ahead, pick_creep, pick_gather
+from robot_agent.controllers.leader.tactics.alternating import (
+    pick_ahead,
+    pick_creep,
+    pick_gather,
+    scan_ahead,
+)
 from robot_agent.controllers.leader.tactics.rear import pick_rear, scan_rear
 from robot_agent.controllers.leader.tactics.shift import (
     ROUTE_WORK,
@@ -746,6 +751,37 @@ def test_a_rear_fill_search_spread_over_ticks_finds_the_one_go_pick() -> None:
     assert found == whole and ticks == 16
     progress = scan_rear(*args, Budget(0), 5)
     assert progress == (None, 6)
+
+
+def test_a_fill_ahead_search_spread_over_ticks_finds_the_one_go_pick() -> None:
+    # The fill-ahead layout below: whether anybody has a lane to the next
+    # stop's slot is a whole slot search (the right side's: 20 options,
+    # none clear). Within a budget of three (a candidate list and one lane) a
+    # tick it goes on from the side and the option where it stopped, one
+    # lane a tick, and ends with the same pick; a cut search says where it
+    # goes on.
+    from robot_agent.params import gains as _gains
+
+    smap = _alternating()
+    g = _gains(config(smap))
+    path = ((2.3, 1.0), (6.3, 1.0), (6.7, 1.0))
+    args = (AHEAD_ROWS, dict(AHEAD_STANDS), path, 0, 3.62, 1.0, 0.0, (2.9, 1.0), smap, g,
+            frozenset)
+    whole = pick_ahead(*args)
+    assert whole is not None
+    start: tuple[int, int] | None = None
+    ticks = 0
+    found = None
+    while found is None:
+        budget = Budget(3)
+        found, start = scan_ahead(*args, budget, start)
+        assert budget.left >= 0
+        ticks += 1
+        if start is None:
+            break
+    assert found == whole and ticks == 20
+    cut = scan_ahead(*args, Budget(3), None)
+    assert cut == (None, (int(Side.RIGHT), 1))
 
 
 def test_a_rear_fill_never_takes_the_guider_that_relays_for_the_row_behind_it() -> None:

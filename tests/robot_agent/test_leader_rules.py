@@ -135,8 +135,23 @@ def ahead_tick(**kw: object) -> Tick:
                 path=AHEAD_PATH, **kw)  # type: ignore[arg-type]
 
 
+def fill_ahead_over_ticks(**kw: object) -> tuple[Pick | None, int]:
+    """The fill ahead's pick on :func:`ahead_tick`, its search carried on
+    from tick to tick as the leader's state carries it; and the ticks it took."""
+    scan = None
+    for n in range(1, 100):
+        t = ahead_tick(**kw)
+        t.s = replace(t.s, ahead_scan=scan)
+        pick = rules.fill_ahead(t)
+        if pick is not None or t.ahead_scan is None:
+            return pick, n
+        scan = t.ahead_scan
+    raise AssertionError("the fill ahead's search never ended")
+
+
 def test_fill_ahead_sends_the_other_row_s_tail_round_the_front_to_the_next_slot() -> None:
-    pick = rules.fill_ahead(ahead_tick())
+    pick, ticks = fill_ahead_over_ticks()
+    assert ticks > 1  # the search is more than one tick's budget
     assert pick is not None
     assert (pick.kind, pick.guider, pick.side, pick.style) == ("fill-ahead", "G13", Side.RIGHT, -1)
     assert pick.ahead and pick.ready
@@ -150,14 +165,18 @@ def test_fill_ahead_sends_the_other_row_s_tail_round_the_front_to_the_next_slot(
                                 {"travellers": (Traveller("G3", 1, 1, "fic", 4, 0.0, 0,
                                                           rear=True),)}])
 def test_no_fill_ahead(kw: dict[str, object]) -> None:
-    assert rules.fill_ahead(ahead_tick(**kw)) is None
+    assert fill_ahead_over_ticks(**kw)[0] is None
 
 
 def test_no_fill_ahead_where_the_way_round_the_front_stays_open() -> None:
     smap = _alternating()
     t = tick(config(replace(smap, obstacles=smap.obstacles[:1])), AHEAD_ROWS, AHEAD_STANDS,
              3.62, 1.0, (2.9, 1.0), path=AHEAD_PATH)
-    assert rules.fill_ahead(t) is None
+    for _ in range(100):
+        assert rules.fill_ahead(t) is None
+        if t.ahead_scan is None:
+            break
+        t.s, t.ahead_scan = replace(t.s, ahead_scan=t.ahead_scan), None
 
 
 # ------------------------------------------------------------ gather

@@ -113,6 +113,7 @@ class LeaderController:
             phis=(phis[0], phis[1]), ticks=s.ticks + 1 if t.mode == s.mode else 0,
             push_last=t.push_last, pusher_heard=s.pusher_heard or t.report is not None,
             wall=wall, creep=creep, scans=(t.scans[0], t.scans[1]), rear_scan=t.rear_scan,
+            ahead_scan=t.ahead_scan,
             tactic="" if pick is None else f"{pick.kind}: {pick.why}",
         )
         wire: list[Payload] = [orders.beacon(new), *out]

@@ -48,7 +48,7 @@ def e1l(t: Tick, pick: Pick | None, creep: int) -> bool:
     chain plus ``lead_wait``, or the model says it cannot push anyway."""
     return t.mode == STOP_S and not t.done and t.both_guarded and not t.alone \
         and not any(tr.phase == "line" for tr in t.travellers) and not t.rear_busy \
-        and pick is None and not creep and t.rear_scan is None \
+        and pick is None and not creep and not t.searching \
         and (pusher_near(t.percept, t.g)
              or pusher_unflanked(t.rows, t.est, t.push_last, t.x, t.y, t.gamma, t.config, t.g))
 

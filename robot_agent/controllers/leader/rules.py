@@ -19,11 +19,12 @@ from robot_agent.controllers.formation import SIDES, Side
 from robot_agent.controllers.leader.guards import pusher_near
 from robot_agent.controllers.leader.state import STOP_S, Pick
 from robot_agent.controllers.leader.tactics.alternating import (
-    pick_ahead,
     pick_creep,
     pick_gather,
+    scan_ahead,
 )
 from robot_agent.controllers.leader.tactics.rear import scan_rear
+from robot_agent.controllers.leader.tactics.shift import CANDIDATES_COST, Budget
 from robot_agent.controllers.leader.tick import Tick
 
 Tactic = Callable[[Tick], Pick | None]
@@ -64,11 +65,17 @@ def rear_fill(t: Tick) -> Pick | None:
 
 def fill_ahead(t: Tick) -> Pick | None:
     """Past the first of two alternating boxes, at the last stop before the
-    second closes the way round the front: fill side k's slots ahead."""
+    second closes the way round the front: fill side k's slots ahead. Its
+    search (whether anybody has a lane to the next stop's slot) takes the
+    tick's budget, at least a candidate list and one lane, and goes on over
+    the next ticks where that runs out; the leader holds meanwhile."""
     push, smap = t.push_last, t.smap
     if not _stopped_on_the_way(t) or push is None or smap is None:
         return None
-    p = pick_ahead(t.rows, t.est, t.s.path, t.seg, t.x, t.y, t.gamma, push, smap, t.g, t.keep)
+    least = CANDIDATES_COST + 1
+    budget = t.budget if t.budget.left >= least else Budget(least)
+    p, t.ahead_scan = scan_ahead(t.rows, t.est, t.s.path, t.seg, t.x, t.y, t.gamma, push, smap,
+                                 t.g, t.keep, budget, t.s.ahead_scan)
     if p is None or p.guider in t.unheard:
         return None
     return Pick("fill-ahead", p.guider, p.side, p.style, p.lane, p.target, p.phi,
@@ -127,13 +134,13 @@ TACTICS: tuple[Tactic, ...] = (rear_fill, fill_ahead, gather, row_creep)
 
 
 def choose(t: Tick) -> Pick | None:
-    """The first pick of :data:`TACTICS`, or None. While the rear fill's
-    search is under way (the budget cut it short this tick) the tactics
-    after it wait: the rear fill may yet pick."""
+    """The first pick of :data:`TACTICS`, or None. While a rear fill's or a
+    fill ahead's search is under way (the budget cut it short this tick)
+    the tactics after it wait: it may yet pick."""
     for rule in TACTICS:
         pick = rule(t)
         if pick is not None:
             return pick
-        if t.rear_scan is not None:
+        if t.searching:
             return None
     return None

@@ -114,6 +114,9 @@ class LeaderState:
     rear_scan: tuple[int, int] | None = None
     """A rear fill's search still under way: the side (1, 2) and the lane
     it goes on from (:func:`tactics.rear.scan_rear`)."""
+    ahead_scan: tuple[int, int] | None = None
+    """A fill ahead's search still under way: the side (1, 2) and the option
+    of its slot search it goes on from (:func:`tactics.alternating.scan_ahead`)."""
     grid_ready: bool = False
     """The map's clearance grid for routed lanes is computed (the tick after
     the plan's: each costs a few ms, too much for one step)."""

@@ -84,6 +84,9 @@ class Tick:
     rear_scan: tuple[int, int] | None = None
     """A rear fill's search the budget cut short this tick: its side and the
     lane to go on from (the leader holds meanwhile)."""
+    ahead_scan: tuple[int, int] | None = None
+    """The same for a fill ahead's search: its side and the option of its
+    slot search to go on from."""
     _graphs: tuple[RadioGraph, RadioGraph] | None = None
     _keep: frozenset[str] | None = None
 
@@ -114,6 +117,11 @@ class Tick:
     @property
     def both_guarded(self) -> bool:
         return self.guard[0] and self.guard[1]
+
+    @property
+    def searching(self) -> bool:
+        """A tactic's search the budget cut short this tick: the leader holds."""
+        return self.rear_scan is not None or self.ahead_scan is not None
 
     @property
     def rear_busy(self) -> bool:

@@ -20,7 +20,7 @@ from robot_agent.controllers.formation import (
 from robot_agent.controllers.leader.lanes import gap_clear, lane_clear, robots_clear, round_front
 from robot_agent.controllers.leader.radio_graph import LINK
 from robot_agent.controllers.leader.state import GatherPick, SidePick
-from robot_agent.controllers.leader.tactics.shift import pick_slot
+from robot_agent.controllers.leader.tactics.shift import Budget, scan_slot
 from robot_agent.interfaces import StaticMap
 from robot_agent.params import Gains
 
@@ -48,60 +48,95 @@ def pick_ahead(rows: Rows, est: dict[str, Point],
     the slots of side k it will reach before the corridor opens:
     the other row's tail runs round its front and along side k's outside
     and lines up by itself at the map point of that slot (a rear fill's
-    order, with the leader as its reference). It goes on once they stand."""
+    order, with the leader as its reference). It goes on once they stand.
+    With no limit on the work: :func:`scan_ahead` spreads it over ticks."""
+    return scan_ahead(rows, est, path, seg, x, y, gamma, push, smap, g, keep,
+                      Budget(1 << 30))[0]
+
+
+def scan_ahead(rows: Rows, est: dict[str, Point],
+               path: Sequence[Point], seg: int, x: float, y: float, gamma: float,
+               push: Point, smap: StaticMap, g: Gains,
+               keep: Callable[[], frozenset[str]], budget: Budget,
+               start: tuple[int, int] | None = None
+               ) -> tuple[SidePick | None, tuple[int, int] | None]:
+    """:func:`pick_ahead` within ``budget``: whether some guider has a lane
+    to the next stop's slot is a search of the cyclic shift's
+    (:func:`scan_slot`), up to some 25 lanes. ``start``: the side (1, 2)
+    and that search's option to go on from (a search the budget cut short
+    on an earlier tick). Returns the pick, and where to go on from next
+    tick if the budget ran out first (None: the search ended)."""
+    _, _, s0, _ = planner.project(path, x, y, seg)
+    nxt = [planner.point_at(path, s0 + i * g.advance) for i in range(1, AHEAD_MAX + 1)]
+    for side in SIDES:
+        if start is not None and SIDES.index(side) < SIDES.index(Side(start[0])):
+            continue  # this side found nothing on an earlier tick
+        n0 = start[1] if start is not None and start[0] == int(side) else 0
+        got = _ahead_on(side, rows, est, nxt, x, y, gamma, push, smap, g, keep, budget, n0)
+        if isinstance(got, int):
+            return None, (int(side), got)
+        if got is not None:
+            return got, None
+    return None, None
+
+
+def _ahead_on(side: Side, rows: Rows, est: dict[str, Point],
+              nxt: Sequence[tuple[float, float, float]], x: float, y: float, gamma: float,
+              push: Point, smap: StaticMap, g: Gains, keep: Callable[[], frozenset[str]],
+              budget: Budget, start: int) -> SidePick | int | None:
+    """:func:`scan_ahead` on ``side``: the pick, None for none, or the
+    option of the slot search to go on from next tick (the budget ran out)."""
     off = 2 * g.r + g.eps
     width = 2 * g.r + g.s_desired
     need = g.r + g.lane_clear
     body = 2 * g.r + 0.25 * g.eps
-    _, _, s0, _ = planner.project(path, x, y, seg)
-    nxt = [planner.point_at(path, s0 + i * g.advance) for i in range(1, AHEAD_MAX + 1)]
-    for side in SIDES:
-        other = side.other
-        theirs = [i for i in rows[other.index] if i in est]
-        mine = [i for i in rows[side.index] if i in est]
-        if len(theirs) < 3 or len(theirs) - len(mine) < 2:
-            continue
-        x1, y1, g1 = nxt[0]
-        s1 = slot_map(x1, y1, g1, side, off)
-        if planner.clearance(smap, s1[0], s1[1]) < need:
-            continue
-        sj = other.sign
-        gid = theirs[-1]
-        style = other.style  # along the other row's outside
-        p0 = est[gid]
-        # (the fills ahead already standing there: it crosses ahead of them)
-        along0, _, pt0 = frame(x, y, gamma)
-        filled = [along0(est[i]) for i in mine if along0(est[i]) >= 0.5 * g.advance]
-        now = round_front(rows, est, gid, other, x, y, gamma, smap, g,
-                                max(filled, default=0.0) + width)
-        if now is None or round_front(rows, est, gid, other, x1, y1, g1, smap,
-                                            g) is not None:
-            continue  # no way round now, or still one at the next stop
-        dx, dy = x1 - x, y1 - y
-        base = tuple(i for i in rows[side.index]
-                     if i not in est or along0(est[i]) < 0.5 * g.advance)
-        rows_b = (base, rows[1]) if side is Side.RIGHT else (rows[0], base)
-        if pick_slot(rows_b, est, side, x1, y1, g1, smap, g, set(), None,
-                      (push[0] + dx, push[1] + dy), None, keep()) is not None:
-            continue  # somebody will have a lane there
-        want = _slots_to_fill(nxt, side, push, x, y, smap, g)
-        if gid in keep():
-            continue
-        # the nearest slot not yet filled: each stands within radio reach
-        # of the one before
-        todo = [(sq, qg) for sq, qg in want if not any(
-            math.hypot(est[i][0] - sq[0], est[i][1] - sq[1]) < 0.5 * off for i in mine)]
-        if not todo:
-            continue
-        sq, qg = todo[0]
-        pts = [*now, pt0(along0(sq), -sj * (off + width))]
-        if not (lane_clear(smap, [*pts, sq], need, 0.5 * g.r)
-                and robots_clear(est, gid, [*pts, sq], body)):
-            continue
-        lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
-        phi = wrap(qg - side.sign * 0.5 * math.pi)
-        return SidePick(gid, side, style, lane, sq, phi)
-    return None
+    other = side.other
+    theirs = [i for i in rows[other.index] if i in est]
+    mine = [i for i in rows[side.index] if i in est]
+    if len(theirs) < 3 or len(theirs) - len(mine) < 2:
+        return None
+    x1, y1, g1 = nxt[0]
+    s1 = slot_map(x1, y1, g1, side, off)
+    if planner.clearance(smap, s1[0], s1[1]) < need:
+        return None
+    sj = other.sign
+    gid = theirs[-1]
+    style = other.style  # along the other row's outside
+    p0 = est[gid]
+    # (the fills ahead already standing there: it crosses ahead of them)
+    along0, _, pt0 = frame(x, y, gamma)
+    filled = [along0(est[i]) for i in mine if along0(est[i]) >= 0.5 * g.advance]
+    now = round_front(rows, est, gid, other, x, y, gamma, smap, g,
+                      max(filled, default=0.0) + width)
+    if now is None or round_front(rows, est, gid, other, x1, y1, g1, smap, g) is not None:
+        return None  # no way round now, or still one at the next stop
+    dx, dy = x1 - x, y1 - y
+    base = tuple(i for i in rows[side.index]
+                 if i not in est or along0(est[i]) < 0.5 * g.advance)
+    rows_b = (base, rows[1]) if side is Side.RIGHT else (rows[0], base)
+    found, resume = scan_slot(rows_b, est, side, x1, y1, g1, smap, g, set(), None,
+                              (push[0] + dx, push[1] + dy), None, keep(), budget, start)
+    if resume is not None:
+        return resume
+    if found is not None:
+        return None  # somebody will have a lane there
+    want = _slots_to_fill(nxt, side, push, x, y, smap, g)
+    if gid in keep():
+        return None
+    # the nearest slot not yet filled: each stands within radio reach
+    # of the one before
+    todo = [(sq, qg) for sq, qg in want if not any(
+        math.hypot(est[i][0] - sq[0], est[i][1] - sq[1]) < 0.5 * off for i in mine)]
+    if not todo:
+        return None
+    sq, qg = todo[0]
+    pts = [*now, pt0(along0(sq), -sj * (off + width))]
+    if not (lane_clear(smap, [*pts, sq], need, 0.5 * g.r)
+            and robots_clear(est, gid, [*pts, sq], body)):
+        return None
+    lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
+    phi = wrap(qg - side.sign * 0.5 * math.pi)
+    return SidePick(gid, side, style, lane, sq, phi)
 
 
 def _slots_to_fill(nxt: Sequence[tuple[float, float, float]], side: Side, push: Point, x: float,
