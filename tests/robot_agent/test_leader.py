@@ -1315,6 +1315,54 @@ def test_a_row_no_lane_reaches_creeps_up_a_step_at_a_time_within_radio_reach() -
     assert pick_creep(CREEP_ROWS, est, Side.LEFT, x, y, 0.0, push, smap, g, {"G10"}, reach) is None
 
 
+#: random97509-06-gap (``swarm layouts --seed 97509``) at 600 s: the left row
+#: went into a 0.6 m gap between two boxes, one row wide, its head G13 in the
+#: gap 0.48 m behind the slot; G14, 2 cm outside the slots' line, stands at
+#: the gap's mouth; the right row is stranded behind the lower box.
+GAP_ROWS = (("G6", "G7", "G1", "G2", "G3", "G4", "G5"),
+            ("G13", "G14", "G8", "G9", "G10", "G11", "G12"))
+GAP_STANDS = {"G13": (3.58, 1.27), "G14": (3.07, 1.29), "G8": (2.82, 1.27), "G9": (2.57, 1.27),
+              "G10": (2.32, 1.27), "G11": (1.81, 1.27), "G12": (1.3, 1.25),
+              **{gid: (2.84 - 0.26 * i, 0.75) for i, gid in enumerate(GAP_ROWS[0])}}
+
+
+def test_a_row_creeps_into_a_gap_one_row_fits_stepping_onto_the_slots_line_first() -> None:
+    from robot_agent.params import gains as _gains
+
+    boxes = (_centred_box(3.68, 0.62, 0.99, 0.39), _centred_box(3.68, 1.64, 0.99, 0.46))
+    smap = replace(MAP, obstacles=boxes)
+    cfg = config(smap)
+    g = _gains(cfg)
+    reach = g.radio_keep * cfg.robot.comm_range
+    need = g.r + g.lane_clear
+    x, y, push = 4.06, 1.02, (3.3, 1.0)
+    est = dict(GAP_STANDS)
+
+    def pick() -> Any:
+        return pick_creep(GAP_ROWS, est, Side.LEFT, x, y, 0.0, push, smap, g, set(), reach)
+
+    # G13 may go no further (the radio keep from G14): G14 goes. Along its own
+    # line it would pass the upper box's corner 0.12 m off; it steps in
+    # onto the slots' line first, and goes along that.
+    gid, k, style, lane, tgt, phi = pick()
+    assert (gid, k, style, phi) == ("G14", Side.LEFT, -1, 0.0)
+    p0 = GAP_STANDS["G14"]
+    assert math.isclose(tgt[0], est["G13"][0] - (2 * g.r + g.eps))
+    assert math.isclose(tgt[1], y + 2 * g.r + g.eps)
+    assert not lane_clear(smap, [p0, (tgt[0], p0[1])], need, 0.5 * g.r)
+    assert lane[0][0] == 0.0 and math.isclose(p0[1] + lane[0][1], tgt[1])
+    assert math.isclose(p0[0] + lane[1][0], tgt[0]) and math.isclose(p0[1] + lane[1][1], tgt[1])
+    # step by step the row goes up through the gap; the head ends in its slot
+    for _ in range(40):
+        p = pick()
+        if p is None:
+            break
+        est[p[0]] = p[4]
+    assert pick() is None
+    assert math.isclose(est["G13"][0], x) and math.isclose(est["G13"][1], y + 2 * g.r + g.eps)
+    assert all(math.isclose(est[i][1], y + 2 * g.r + g.eps) for i in GAP_ROWS[1][:5])
+
+
 def test_a_leader_held_with_no_lane_to_a_side_orders_that_row_to_creep_up() -> None:
     # The same moment as a whole step: side 1 walled by the second box (its
     # rays see it 7.5 cm off), side 2 free, no guider has a lane to its slot,

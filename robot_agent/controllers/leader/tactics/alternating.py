@@ -211,17 +211,35 @@ def pick_creep(rows: Rows, est: dict[str, Point],
             a = min(a, along(est[row[i + 1]]) + reach)
         if along(p0) > a - 0.5 * g.r:
             continue  # in its place (or ahead of it)
-        # along its own line (the objects bulge towards the slots' line),
-        # into the slot's line only at the slot itself
-        out = lat if abs(lateral(p0)) < abs(lat) else lateral(p0)
-        pts = [p0, pt(a, out)]
-        if i == 0 and a > -0.5 * g.r:
-            pts.append(pt(a, lat))
-        if not (lane_clear(smap, pts, need, 0.5 * g.r)
-                and robots_clear({**est, radio.PUSHER: push}, gid, pts, body)):
+        pts = _creep_lane(p0, a, lat, i == 0, along, lateral, pt, smap,
+                          {**est, radio.PUSHER: push}, gid, need, body, g.r)
+        if pts is None:
             return None
         lane = tuple((px - p0[0], py - p0[1]) for px, py in pts[1:])
         return SidePick(gid, side, side.style, lane, pts[-1], gamma)
+    return None
+
+
+def _creep_lane(p0: Point, a: float, lat: float, head: bool, along: Callable[[Point], float],
+                lateral: Callable[[Point], float], pt: Callable[[float, float], Point],
+                smap: StaticMap, robots: dict[str, Point], gid: str, need: float,
+                body: float, r: float) -> list[Point] | None:
+    """A row creep's lane from ``p0`` to ``a`` along the leader's heading
+    (the slots' line at lateral ``lat``), or None if the map or a robot
+    closes it: along the guider's own line (the objects bulge towards the
+    slots' line), into the slots' line only at the slot itself (``head``);
+    failing that, from a guider standing outside the slots' line, a step
+    in onto it first and then along it (a gap one row fits: the row's own
+    line outside runs past the box's corner)."""
+    out = lat if abs(lateral(p0)) < abs(lat) else lateral(p0)
+    ways = [[p0, pt(a, out)]]
+    if abs(out - lat) > 1e-9:
+        ways.append([p0, pt(along(p0), lat), pt(a, lat)])
+    for pts in ways:
+        if head and a > -0.5 * r and abs(lateral(pts[-1]) - lat) > 1e-9:
+            pts.append(pt(a, lat))
+        if lane_clear(smap, pts, need, 0.5 * r) and robots_clear(robots, gid, pts, body):
+            return pts
     return None
 
 
