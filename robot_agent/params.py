@@ -130,6 +130,10 @@ DEFAULTS: dict[str, tuple[float, str, str]] = {
                      "flanks the pusher; 2 (2r + eps) covers the next guider after a tail leaves"),
     "push_pack_slack_r": (0.4, "r", "choice: the pusher holds when the leader is within the "
                           "object chain's length plus this (objects packed)"),
+    "push_lean_deg": (5.0, "deg", "choice: while the pusher heads more than this off the "
+                      "leader's bearing (the chain leans), Alg. 3's centring turn counts only "
+                      "towards the leader; the unkilled e-puck run leans up to about this, the "
+                      "e-puck kills that buckled 10-17 deg"),
 }
 
 
@@ -197,6 +201,7 @@ class Gains:
     push_align_gain: float
     push_flank: float
     push_pack_slack: float
+    push_lean: float
     chain: float
     """Leader-to-pusher centre distance with the objects packed between them
     (eq. (1)), from the scenario's object radii."""
@@ -280,6 +285,7 @@ def gains(config: AgentConfig) -> Gains:
         push_align_gain=t["push_align_gain"],
         push_flank=t["push_flank_r"] * r,
         push_pack_slack=t["push_pack_slack_r"] * r,
+        push_lean=math.radians(t["push_lean_deg"]),
         chain=2 * r + sum(2 * o for o in config.object_radii),
         object_max=max(config.object_radii, default=0.0),
     )

@@ -142,6 +142,20 @@ def _towards(lead: float, obj: float | None, g: Gains) -> float:
     return lead + clamp(g.push_align_gain * wrap(obj - lead), -0.35, 0.35)
 
 
+def centring_turn(sl: float, sr: float, lead: float | None, g: Gains) -> float:
+    """Alg. 3's turn towards the freer side (left reading ``sl``, right
+    ``sr``), a weak clipped P law, except that it never leans the chain
+    further: while the pusher heads more than ``push_lean`` off the leader's
+    bearing ``lead`` (robot frame; None when never seen), a turn away from the
+    leader counts for nothing. (The object-ahead term holds whatever heading
+    this turn gives, so a row's gap, read as free, led the e-puck pusher and
+    its ball 10-17 deg off the leader's line, and the chain buckled.)"""
+    w = clamp(g.push_center_gain * (sl - sr), -g.push_center_max, g.push_center_max)
+    if lead is not None and abs(lead) > g.push_lean and w * lead < 0.0:
+        return 0.0
+    return w
+
+
 def chain_length(config: AgentConfig) -> float:
     """Leader-to-pusher centre distance with the objects packed between them
     (eq. (1)): ``Gains.chain``."""
@@ -213,7 +227,9 @@ class PusherController:
         new = PusherState(mode, ticks, table, relayed, wall_n, wall, wall_run, lead_dir)
         if mode == STOP_S:
             return new, Command(0.0, 0.0), out
-        w = clamp(g.push_center_gain * (sl - sr), -g.push_center_max, g.push_center_max)
+        lead_b = lead.bearing if lead is not None else (
+            None if lead_dir is None else wrap(lead_dir - percept.heading))
+        w = centring_turn(sl, sr, lead_b, g)
         obj = _object_bearing(percept.ranges, config.robot.sensor_angles, g.s_max)
         v = g.push_speed
         if lead is not None:
@@ -223,7 +239,7 @@ class PusherController:
         elif lead_dir is not None:
             # the leader beyond range-and-bearing reach (a long object chain):
             # towards where it was last seen (compass)
-            w += g.push_leader_gain * wrap(_towards(wrap(lead_dir - percept.heading), obj, g))
+            w += g.push_leader_gain * wrap(_towards(lead_b, obj, g))
         elif obj is not None:
             # never seen the leader yet (at the start): keep the object dead ahead
             w += g.push_leader_gain * wrap(obj)

@@ -6,9 +6,17 @@ import math
 from dataclasses import replace
 
 from robot_agent.controllers import radio
-from robot_agent.controllers.pusher import PUSHING, STOP_S, PusherController, chain_length
+from robot_agent.controllers._common import clamp
+from robot_agent.controllers.pusher import (
+    PUSHING,
+    STOP_S,
+    PusherController,
+    centring_turn,
+    chain_length,
+)
 from robot_agent.controllers.radio import CODES, FLANK_LEFT, FLANK_RIGHT
 from robot_agent.interfaces import AgentConfig, Message, Neighbour, SensePacket, TeamMember
+from robot_agent.params import gains
 from tests.support.robots import PAPER_ROBOT
 
 PARAMS = PAPER_ROBOT
@@ -84,6 +92,36 @@ def test_alg3_turns_towards_the_freer_side() -> None:
     _, cmd, _ = c.step(c.initial_state(CFG), packet(ring(a90=0.14, am90=0.02), [FAR_LEADER]),
                        CFG)
     assert cmd.omega > 0
+
+
+def test_the_centring_turn_never_leans_the_chain_further() -> None:
+    # The object-ahead term holds whatever heading the centring turn gives.
+    # In the e-puck kills a row's gap (read as free) turned the pusher and
+    # its ball 10-17 deg off the leader's line and the chain buckled. Beyond
+    # push_lean off the leader's bearing, a centring turn away from the
+    # leader counts for nothing; one towards it, or within push_lean, stays.
+    g = gains(CFG)
+    c = PusherController()
+    squeezed_left = ring(a90=0.02, am90=0.14)  # the freer side is the right
+    centre = clamp(g.push_center_gain * (0.02 - 0.14), -g.push_center_max, g.push_center_max)
+    assert centre < 0
+
+    def omega(lead_deg: float) -> float:
+        lead = Neighbour("L", 0.95, math.radians(lead_deg))
+        _, cmd, _ = c.step(c.initial_state(CFG), packet(squeezed_left, [lead]), CFG)
+        return cmd.omega
+
+    # leaning: the leader 10 deg to the left, the turn right is dropped
+    lean = math.radians(10)
+    assert math.isclose(omega(10), g.push_leader_gain * lean)
+    assert centring_turn(0.02, 0.14, lean, g) == 0.0
+    # within push_lean the turn counts (Alg. 3 as before)
+    small = 0.5 * g.push_lean
+    assert math.isclose(omega(math.degrees(small)), g.push_leader_gain * small + centre)
+    # the leader 10 deg to the right: the turn right is towards it and counts
+    assert math.isclose(omega(-10), -g.push_leader_gain * lean + centre)
+    # never seen the leader: as before
+    assert centring_turn(0.02, 0.14, None, g) == centre
 
 
 def test_pusher_relays_gossip_and_orders() -> None:
