@@ -32,6 +32,14 @@ three runs that failed at the time (two alternating-box layouts before
 ``plan_hug``, and the e-puck experiment with G4 killed at 60 s), it left
 the farther object 3.0, 5.1 and 0.76 m from the goal instead of 0.79,
 1.42 and 0.10 m.)
+The centring turn never leans the chain further: while the pusher heads more
+than ``push_lean`` off the leader's bearing, a centring turn away from the
+leader counts for nothing (:func:`centring_turn`). The object-ahead term
+holds whatever heading the centring turn gives, and a row's gap (one guider
+dead, another cycling) reads as free: the e-puck pusher turned towards it,
+its ball went along, the pusher ran 3-4 cm off the leader's line heading
+10-20 deg off the leader, and at the next advance the cup buckled out
+beside the ball, to end just outside the goal.
 When the leader is beyond range-and-bearing reach (a chain of three
 objects is nearly as long as the reach, and longer once it buckles) the
 same law holds with the compass direction in which the pusher last saw the

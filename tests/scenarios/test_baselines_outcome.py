@@ -9,12 +9,14 @@ import pytest
 from world_server.loop import run_inproc
 from world_server.scenario import load_scenario
 
-#: The built-ins' full-run hashes before the method field existed (commit 2a93a96).
+#: The built-ins' full-run hashes before the method field existed (commit 2a93a96);
+#: paper-epuck-experiment's since the pusher's lean guard (push_lean; it was
+#: 1586e378..., 118.6 s, now 118.5 s).
 BUILTIN_HASHES = {
     "paper-one-obstacle": "f713da992a55db021a8c340fb5f84064d2df0fb2174acd9e63c43cf16e483aa3",
     "paper-no-obstacle": "b5eaa9fae3e8590e9a35c00b8e71d31824771e861632c401551090e151a482e8",
     "paper-two-obstacles": "14f3619e4bbbfc95681235bc43b57c04177930a113ffc953b3865bb4e05876e9",
-    "paper-epuck-experiment": "1586e378e7eb3b2a2e1f875c258afc505129ce4a3bbd608b7f5a50508c3a0f14",
+    "paper-epuck-experiment": "97559af3d09434a26de2769682621286224e888ce0def58993209684228ac4ba",
 }
 
 
