@@ -132,10 +132,7 @@ DEFAULTS: dict[str, tuple[float, str, str]] = {
                           "object chain's length plus this (objects packed)"),
     "push_lean_deg": (5.0, "deg", "choice: while the pusher heads more than this off the "
                       "leader's bearing (the chain leans), Alg. 3's centring turn counts only "
-                      "towards the leader. Measured (e-puck): the unkilled run leans up to "
-                      "8.6 deg while pushing, the kills that buckled 19-21 deg (the 0.35 rad "
-                      "object window); 3, 5 and 8 deg straighten the same tuning runs, 10 deg "
-                      "keeps the unkilled run's hash but loses a layout pair"),
+                      "towards the leader (docs/history/2026-12-24-chain-lean.md)"),
 }
 
 
