@@ -259,8 +259,14 @@ def test_a_cut_in_lockstep_costs_a_few_timeouts_and_never_hangs(tmp_path: Path,
     n = summary["robots"]
     assert summary["reason"] == "max_time" and summary["ticks"] == 200  # to its end
     assert "dead" not in summary["final_states"].values()
-    # a few 2 s ticks; past the lease the world waits for the sessions instead
-    assert n <= missed <= n * (min(cut_s, LEASE) / ACT_TIMEOUT + 3)
+    # a few 2 s ticks; past the lease the world waits for the sessions instead.
+    # At least one: a cut that falls between ticks blocks the next sense
+    # packets (every robot misses that act), but one that falls mid-tick,
+    # with most acts in, times out only the few still outstanding, and the
+    # next tick's packets, sent while the link is down, arrive once it is up
+    # within that tick's wait (seen under load: "the cut lasted 2 ticks; 2
+    # missed acts").
+    assert 1 <= missed <= n * (min(cut_s, LEASE) / ACT_TIMEOUT + 3)
     assert recover_s < 3 * ACT_TIMEOUT + 5
     if cut_s > LEASE:
         assert "every robot is back" in (tmp_path / "world.log").read_text()
