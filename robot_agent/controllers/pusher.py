@@ -247,7 +247,7 @@ class PusherController:
         elif lead_dir is not None:
             # the leader beyond range-and-bearing reach (a long object chain):
             # towards where it was last seen (compass)
-            w += g.push_leader_gain * wrap(_towards(lead_b, obj, g))
+            w += g.push_leader_gain * wrap(_towards(wrap(lead_dir - percept.heading), obj, g))
         elif obj is not None:
             # never seen the leader yet (at the start): keep the object dead ahead
             w += g.push_leader_gain * wrap(obj)
