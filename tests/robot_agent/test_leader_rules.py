@@ -5,7 +5,7 @@ its pick (or None) asserted; and their one priority order
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 
 import pytest
@@ -74,18 +74,25 @@ def fall_tick(**kw: object) -> Tick:
                 **args)  # type: ignore[arg-type]
 
 
-def rear_fill_over_ticks(**kw: object) -> tuple[Pick | None, int]:
-    """The rear fill's pick on :func:`fall_tick`, its search carried on from
-    tick to tick as the leader's state carries it; and the ticks it took."""
-    scan = None
+def over_ticks(rule: rules.Tactic, make: Callable[..., Tick], scan: str,
+               **kw: object) -> tuple[Pick | None, int]:
+    """``rule``'s pick on the tick ``make(**kw)`` builds, its search (the
+    tick's and the state's field ``scan``) carried on from tick to tick as the
+    leader's state carries it; and the ticks it took."""
+    left = None
     for n in range(1, 100):
-        t = fall_tick(**kw)
-        t.s = replace(t.s, rear_scan=scan)
-        pick = rules.rear_fill(t)
-        if pick is not None or t.rear_scan is None:
+        t = make(**kw)
+        t.s = replace(t.s, **{scan: left})
+        pick = rule(t)
+        left = getattr(t, scan)
+        if pick is not None or left is None:
             return pick, n
-        scan = t.rear_scan
-    raise AssertionError("the rear fill's search never ended")
+    raise AssertionError(f"{rule.__name__}'s search never ended")
+
+
+def rear_fill_over_ticks(**kw: object) -> tuple[Pick | None, int]:
+    """The rear fill's pick on :func:`fall_tick`, its search carried over ticks."""
+    return over_ticks(rules.rear_fill, fall_tick, "rear_scan", **kw)
 
 
 def test_rear_fill_sends_the_row_s_rearmost_guider_back_when_no_lane_reaches_the_pusher() -> None:
@@ -136,17 +143,8 @@ def ahead_tick(**kw: object) -> Tick:
 
 
 def fill_ahead_over_ticks(**kw: object) -> tuple[Pick | None, int]:
-    """The fill ahead's pick on :func:`ahead_tick`, its search carried on
-    from tick to tick as the leader's state carries it; and the ticks it took."""
-    scan = None
-    for n in range(1, 100):
-        t = ahead_tick(**kw)
-        t.s = replace(t.s, ahead_scan=scan)
-        pick = rules.fill_ahead(t)
-        if pick is not None or t.ahead_scan is None:
-            return pick, n
-        scan = t.ahead_scan
-    raise AssertionError("the fill ahead's search never ended")
+    """The fill ahead's pick on :func:`ahead_tick`, its search carried over ticks."""
+    return over_ticks(rules.fill_ahead, ahead_tick, "ahead_scan", **kw)
 
 
 def test_fill_ahead_sends_the_other_row_s_tail_round_the_front_to_the_next_slot() -> None:
@@ -170,13 +168,12 @@ def test_no_fill_ahead(kw: dict[str, object]) -> None:
 
 def test_no_fill_ahead_where_the_way_round_the_front_stays_open() -> None:
     smap = _alternating()
-    t = tick(config(replace(smap, obstacles=smap.obstacles[:1])), AHEAD_ROWS, AHEAD_STANDS,
-             3.62, 1.0, (2.9, 1.0), path=AHEAD_PATH)
-    for _ in range(100):
-        assert rules.fill_ahead(t) is None
-        if t.ahead_scan is None:
-            break
-        t.s, t.ahead_scan = replace(t.s, ahead_scan=t.ahead_scan), None
+    cfg = config(replace(smap, obstacles=smap.obstacles[:1]))
+
+    def one_box() -> Tick:
+        return tick(cfg, AHEAD_ROWS, AHEAD_STANDS, 3.62, 1.0, (2.9, 1.0), path=AHEAD_PATH)
+
+    assert over_ticks(rules.fill_ahead, one_box, "ahead_scan")[0] is None
 
 
 # ------------------------------------------------------------ gather
