@@ -36,10 +36,7 @@ The centring turn never leans the chain further: while the pusher heads more
 than ``push_lean`` off the leader's bearing, a centring turn away from the
 leader counts for nothing (:func:`centring_turn`). The object-ahead term
 holds whatever heading the centring turn gives, and a row's gap (one guider
-dead, another cycling) reads as free: the e-puck pusher turned towards it,
-its ball went along, the pusher ran 3-4 cm off the leader's line heading
-10-20 deg off the leader, and at the next advance the cup buckled out
-beside the ball, to end just outside the goal.
+dead, another cycling) reads as free (docs/history/2026-12-24-chain-lean.md).
 When the leader is beyond range-and-bearing reach (a chain of three
 objects is nearly as long as the reach, and longer once it buckles) the
 same law holds with the compass direction in which the pusher last saw the
@@ -155,9 +152,7 @@ def centring_turn(sl: float, sr: float, lead: float | None, g: Gains) -> float:
     ``sr``), a weak clipped P law, except that it never leans the chain
     further: while the pusher heads more than ``push_lean`` off the leader's
     bearing ``lead`` (robot frame; None when never seen), a turn away from the
-    leader counts for nothing. (The object-ahead term holds whatever heading
-    this turn gives, so a row's gap, read as free, led the e-puck pusher and
-    its ball 10-17 deg off the leader's line, and the chain buckled.)"""
+    leader counts for nothing."""
     w = clamp(g.push_center_gain * (sl - sr), -g.push_center_max, g.push_center_max)
     if lead is not None and abs(lead) > g.push_lean and w * lead < 0.0:
         return 0.0
@@ -244,10 +239,10 @@ class PusherController:
             w += g.push_leader_gain * wrap(_towards(lead.bearing, obj, g))
             if abs(lead.bearing) > 0.5 * math.pi:
                 v = 0.0  # facing away from the leader: turn in place first
-        elif lead_dir is not None:
+        elif lead_b is not None:
             # the leader beyond range-and-bearing reach (a long object chain):
             # towards where it was last seen (compass)
-            w += g.push_leader_gain * wrap(_towards(wrap(lead_dir - percept.heading), obj, g))
+            w += g.push_leader_gain * wrap(_towards(lead_b, obj, g))
         elif obj is not None:
             # never seen the leader yet (at the start): keep the object dead ahead
             w += g.push_leader_gain * wrap(obj)

@@ -1253,6 +1253,16 @@ def test_a_crossing_round_the_back_keeps_clear_of_the_other_row_s_tail_where_the
     assert pick is not None and pick[0] == "G9" and pick[1] == -1
 
 
+def _creep_world(boxes: tuple[tuple[Point, ...], ...]) -> tuple[StaticMap, Any, float]:
+    """The map with ``boxes``, the leader's gains on it and its radio keep."""
+    from robot_agent.params import gains as _gains
+
+    smap = replace(MAP, obstacles=boxes)
+    cfg = config(smap)
+    g = _gains(cfg)
+    return smap, g, g.radio_keep * cfg.robot.comm_range
+
+
 #: random7-06-alt (``swarm layouts --seed 7``) at 153 s: the leader stands just
 #: above the second box, row 2 (left) is stranded behind the first box, whose
 #: row's head G10 stands 0.46 m behind the slot, out of the leader's radio keep.
@@ -1265,13 +1275,8 @@ CREEP_STANDS = {"G10": (3.84, 1.2), "G4": (3.45, 1.25), "G5": (3.15, 1.25),
 
 
 def test_a_row_no_lane_reaches_creeps_up_a_step_at_a_time_within_radio_reach() -> None:
-    from robot_agent.params import gains as _gains
-
     boxes = (_centred_box(3.21, 1.63, 0.65, 0.45), _centred_box(4.52, 0.41, 0.68, 0.55))
-    smap = replace(MAP, obstacles=boxes)
-    cfg = config(smap)
-    g = _gains(cfg)
-    reach = g.radio_keep * cfg.robot.comm_range
+    smap, g, reach = _creep_world(boxes)
     off = 2 * g.r + g.eps
     x, y, push = 4.3, 0.86, (3.57, 0.98)
     est = dict(CREEP_STANDS)
@@ -1327,13 +1332,8 @@ GAP_STANDS = {"G13": (3.58, 1.27), "G14": (3.07, 1.29), "G8": (2.82, 1.27), "G9"
 
 
 def test_a_row_creeps_into_a_gap_one_row_fits_stepping_onto_the_slots_line_first() -> None:
-    from robot_agent.params import gains as _gains
-
     boxes = (_centred_box(3.68, 0.62, 0.99, 0.39), _centred_box(3.68, 1.64, 0.99, 0.46))
-    smap = replace(MAP, obstacles=boxes)
-    cfg = config(smap)
-    g = _gains(cfg)
-    reach = g.radio_keep * cfg.robot.comm_range
+    smap, g, reach = _creep_world(boxes)
     need = g.r + g.lane_clear
     x, y, push = 4.06, 1.02, (3.3, 1.0)
     est = dict(GAP_STANDS)
