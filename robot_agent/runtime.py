@@ -146,6 +146,16 @@ class AgentRuntime:
         start = self.clock.now()
         if not self._accept_tick(percept.tick, start):
             return None
+        # The collector never runs inside a step: off for the step and on after
+        # it, a collection the step's allocations call for runs at the next
+        # allocation outside it, in the idle time between act and sense, as a
+        # firmware loop collects in the idle part of its period. Otherwise a
+        # young collection that falls in a step, over whatever the process
+        # allocated since the last (in-process: the world's and the other
+        # robots' too), is charged to that step.
+        collecting = gc.isenabled()
+        if collecting:
+            gc.disable()
         cpu = time.thread_time()
         try:
             state, cmd, outbox = self.controller.step(self.state, percept, self.config)
@@ -155,8 +165,11 @@ class AgentRuntime:
                           self.config.robot_id, percept.tick)
             self.last_tick = percept.tick
             return encode_act(ActPacket(self.config.robot_id, percept.tick, 0.0, 0.0, (), "error"))
-        elapsed = self.clock.now() - start
-        cpu = time.thread_time() - cpu
+        finally:
+            elapsed = self.clock.now() - start
+            cpu = time.thread_time() - cpu
+            if collecting:
+                gc.enable()
         self.state = state
         self.last_tick = percept.tick
         self._last_sense_at = start

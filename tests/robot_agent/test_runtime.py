@@ -153,3 +153,44 @@ def test_a_runtime_that_owns_its_process_settles_its_heap_after_its_first_step()
         assert rt.stats_dict()["worst_step_cpu_tick"] == 0
     finally:
         gc.unfreeze()
+
+
+class Littering(Counter):
+    """A step that leaves cyclic garbage, enough to call for young collections."""
+
+    def __init__(self) -> None:
+        self.inside = False
+
+    def step(self, state: int, percept: SensePacket, config: AgentConfig
+             ) -> tuple[int, Command, Sequence[Payload]]:
+        self.inside = True
+        for _ in range(3 * gc.get_threshold()[0]):
+            a: list[object] = []
+            a.append(a)
+        self.inside = False
+        return super().step(state, percept, config)
+
+
+def test_the_collector_runs_between_steps_never_inside_one() -> None:
+    """A collection the step's garbage calls for waits until the step is over
+    (and so is never charged to it); the collector is on again after a step,
+    and after a step that failed."""
+    ctl = Littering()
+    seen: list[bool] = []
+
+    def watch(phase: str, info: dict[str, int]) -> None:
+        if phase == "start":
+            seen.append(ctl.inside)
+
+    gc.callbacks.append(watch)
+    try:
+        rt = AgentRuntime(CONFIG, ctl)
+        for tick in range(3):
+            rt.on_sense(sense(tick))
+            [[] for _ in range(gc.get_threshold()[0] + 1)]  # the allocations after a step
+        assert gc.isenabled()
+        AgentRuntime(CONFIG, Broken()).on_sense(sense(0))
+        assert gc.isenabled()
+    finally:
+        gc.callbacks.remove(watch)
+    assert seen and not any(seen)
