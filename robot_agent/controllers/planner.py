@@ -43,11 +43,14 @@ Point = tuple[float, float]
 Poly = tuple[Point, ...]
 
 
-def grow(poly: Sequence[Point], c: float, arc_points: int = 3) -> Poly:
+def grow(poly: Sequence[Point], c: float, arc_points: int = 2) -> Poly:
     """A convex CCW polygon grown by ``c`` (Minkowski sum with a disc, circumscribed).
 
-    Each corner's arc is replaced by ``arc_points`` points at radius
-    c / cos(step / 2), so the result contains the true grown shape.
+    Each edge is moved out by exactly ``c``; each corner's arc is replaced by
+    the ``arc_points`` corners of its circumscribed polygon, at radius
+    c / cos(step / 2), between the two edges' ends. So the result contains
+    the true grown shape, and a path along an edge keeps ``c`` from it, not
+    the corners' radius.
     """
     n = len(poly)
     out: list[Point] = []
@@ -61,12 +64,15 @@ def grow(poly: Sequence[Point], c: float, arc_points: int = 3) -> Poly:
         d = math.remainder(a1 - a0, 2 * math.pi)
         if d < 0:
             d += 2 * math.pi
-        k = max(2, arc_points)
-        step = d / (k - 1)
-        rad = c / math.cos(step / 2) if step < math.pi * 0.9 else c * 2
-        for j in range(k):
-            a = a0 + j * step
-            out.append((vx + rad * math.cos(a), vy + rad * math.sin(a)))
+        m = max(1, arc_points)
+        step = d / m
+        out.append((vx + c * math.cos(a0), vy + c * math.sin(a0)))
+        if step > 1e-9:
+            rad = c / math.cos(step / 2) if step < math.pi * 0.9 else c * 2
+            for j in range(m):
+                a = a0 + (j + 0.5) * step
+                out.append((vx + rad * math.cos(a), vy + rad * math.sin(a)))
+            out.append((vx + c * math.cos(a1), vy + c * math.sin(a1)))
     return tuple(out)
 
 

@@ -34,8 +34,8 @@ def test_path_keeps_clearance_and_runs_next_to_the_obstacle() -> None:
 def test_paper_one_obstacle_path_passes_above_the_box() -> None:
     m = StaticMap((7.0, 2.0), (BOX,), (6.3, 1.0), 0.4)
     path = planner.plan(m, (2.3, 1.0), 0.19, 0.35, 0.19, 0.385)
-    # along the box's top at the corridor's half width (a few mm of the grown
-    # polygon's circumscribed corners): the box serves as row 1's wall
+    # along the box's top at the corridor's half width: the box serves as
+    # row 1's wall
     assert all(abs(y - 1.0) < 0.01 for _, y in path)
     assert planner.clearance(m, 2.95, path[1][1], walls=False) >= 0.19
 
@@ -47,6 +47,25 @@ def test_grown_polygon_contains_the_disc_sum() -> None:
             a = k * math.pi / 8
             px, py = x + 0.199 * math.cos(a), y + 0.199 * math.sin(a)
             assert planner.point_poly_distance(px, py, g) <= 0.0
+
+
+def test_a_grown_polygons_edges_keep_exactly_the_clearance() -> None:
+    # Its edges lie c out (a path along one keeps c, as asked), only its
+    # corners' circumscribed arcs further: c / cos(22.5 deg) at a box's.
+    # Grown with every point at the corners' radius, a path through a gap
+    # ran 16 mm further from the near box than asked, and left the far
+    # row's slots 0.124 m from the far one where a guider needs 0.125.
+    g = planner.grow(BOX, 0.2)
+    top = [p for p in g if 2.45 <= p[0] <= 3.45]
+    assert {p[1] for p in top if p[1] > 0.8} == {0.8 + 0.2}
+    far = max(math.dist(p, v) for p in g for v in BOX
+              if math.dist(p, v) == min(math.dist(p, u) for u in BOX))
+    assert math.isclose(far, 0.2 / math.cos(math.pi / 8))
+    # start and goal below the box's top: the path runs along it, 0.19 out
+    m = StaticMap((7.0, 2.0), (BOX,), (6.3, 0.9), 0.4)
+    path = planner.plan(m, (2.0, 0.9), 0.19, 0.35, 0.19, 0.0)
+    over = [(x, y) for x, y in path if 2.25 <= x <= 3.65]
+    assert over and all(math.isclose(y, 0.8 + 0.19) for _, y in over)
 
 
 def test_project_and_point_at() -> None:
