@@ -11,9 +11,10 @@ from world_server.scenario import load_scenario
 
 #: The built-ins' full-run hashes before the method field existed (commit 2a93a96);
 #: paper-epuck-experiment's since the pusher's lean guard (push_lean; it was
-#: 1586e378..., 118.6 s, now 118.5 s).
+#: 1586e378..., 118.6 s, now 118.5 s); paper-one-obstacle's since the planner's
+#: grown edges keep exactly the clearance (it was f713da99..., 297.2 s, now 297.15 s).
 BUILTIN_HASHES = {
-    "paper-one-obstacle": "f713da992a55db021a8c340fb5f84064d2df0fb2174acd9e63c43cf16e483aa3",
+    "paper-one-obstacle": "0d938986a4a1922d29f1d07bff6687c16c9c7cd7ae6887e2edb1c77ea7a55903",
     "paper-no-obstacle": "b5eaa9fae3e8590e9a35c00b8e71d31824771e861632c401551090e151a482e8",
     "paper-two-obstacles": "14f3619e4bbbfc95681235bc43b57c04177930a113ffc953b3865bb4e05876e9",
     "paper-epuck-experiment": "97559af3d09434a26de2769682621286224e888ce0def58993209684228ac4ba",

@@ -92,4 +92,4 @@ def test_the_compose_services_run_paper_one_obstacle_across_hosts(secure: bool,
     summary = json.loads(out.decode().strip().splitlines()[-1])
     assert summary["success"], summary["reason"]
     assert (runs / f"{sc.name}.mcap").stat().st_size > 0
-    assert summary["trajectory_sha256"].startswith("f713da99")
+    assert summary["trajectory_sha256"].startswith("0d938986")

@@ -54,5 +54,5 @@ def test_podman_compose_runs_paper_one_obstacle(set_up: None, variant: str) -> N
     assert len(listed.stdout.split()) == 18, listed.stdout
     summary = json.loads(logs.stdout.strip().splitlines()[-1])
     assert summary["success"], summary["reason"]
-    assert summary["trajectory_sha256"].startswith("f713da99")
+    assert summary["trajectory_sha256"].startswith("0d938986")
     assert record.stat().st_size > 0
