@@ -42,9 +42,10 @@ radius = 0.12
 
 #: paper-one-obstacle's and paper-epuck-experiment's hashes over 10 s, taken
 #: before the method field existed (commit 2a93a96): a file without the field
-#: runs as it did.
+#: runs as it did. paper-one-obstacle's since the planner's grown edges keep
+#: exactly the clearance (it was d995a5ca...).
 HASH_10S = {
-    "paper-one-obstacle": "d995a5ca0e024c90819cbaec7aa0d411e432d043e6c57ab4c934d57fc92782fc",
+    "paper-one-obstacle": "40c9b409af1cd0d4a74f9f3684c685fe31ab4ee129615bc2a505ee5182a04584",
     "paper-epuck-experiment": "8299fe263d130714fb5015d5c9064fb9946fb76b8e766fbd9f86a622d7a90b8c",
 }
 
