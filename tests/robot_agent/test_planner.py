@@ -58,8 +58,7 @@ def test_a_grown_polygons_edges_keep_exactly_the_clearance() -> None:
     g = planner.grow(BOX, 0.2)
     top = [p for p in g if 2.45 <= p[0] <= 3.45]
     assert {p[1] for p in top if p[1] > 0.8} == {0.8 + 0.2}
-    far = max(math.dist(p, v) for p in g for v in BOX
-              if math.dist(p, v) == min(math.dist(p, u) for u in BOX))
+    far = max(min(math.dist(p, v) for v in BOX) for p in g)
     assert math.isclose(far, 0.2 / math.cos(math.pi / 8))
     # start and goal below the box's top: the path runs along it, 0.19 out
     m = StaticMap((7.0, 2.0), (BOX,), (6.3, 0.9), 0.4)
