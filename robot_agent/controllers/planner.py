@@ -580,7 +580,7 @@ class GridRoute:
         self.result: tuple[Point, ...] | None = None
         self._astar: _GridAstar | None = None
         self._pull: _Pull | None = None
-        self._rl: list[list[float]] = []
+        self._room: npt.NDArray[np.float64] | None = None
 
     def advance(self, work: float) -> bool:
         """Spend about ``work`` on the search (setup, A*, pulling straight, in
@@ -601,7 +601,7 @@ class GridRoute:
                     self.done = True
         if self.done:  # an ended search keeps its result only (the leader remembers many)
             self._astar = self._pull = None
-            self._rl = []
+            self._room = None
         return self.done
 
     def _setup(self) -> _GridAstar | None:
@@ -613,9 +613,9 @@ class GridRoute:
             return (min(nx - 1, max(0, int(p[0] / cell))), min(ny - 1, max(0, int(p[1] / cell))))
 
         s, t = index(self.start), index(self.goal)
-        self._rl = room.tolist()
-        if self._rl[t[0]][t[1]] <= 0.0:
+        if room[t] <= 0.0:
             return None
+        self._room = room
         esc = escape / cell
         # Passable cells, on a grid with a border of impassable ones so that a
         # neighbour never needs a bounds check; cell (i, j) is i * my + j of the
@@ -632,10 +632,11 @@ class GridRoute:
         return _GridAstar(ok, room, s, t, prefer, cell)
 
     def _astar_pull(self, cells: list[tuple[int, int]]) -> _Pull:
-        cell, prefer, rl = self._args[5], self._args[3], self._rl
+        cell, prefer, room = self._args[5], self._args[3], self._room
+        assert room is not None
         pts = [self.start, *(((i + 0.5) * cell, (j + 0.5) * cell) for i, j in cells[1:-1]),
                self.goal]
-        return _Pull(pts, [rl[i][j] for i, j in cells], rl, prefer, cell)
+        return _Pull(pts, [float(room[i, j]) for i, j in cells], room, prefer, cell)
 
 
 class _GridAstar:
@@ -647,17 +648,21 @@ class _GridAstar:
                  t: tuple[int, int], prefer: float, cell: float) -> None:
         nx, ny = room.shape
         my = self._my = ny + 2
-        self._passable: list[bool] = ok.ravel().tolist()
+        # The grids as flat buffers read one cell at a time (no Python object
+        # per cell: a search reads a few hundred of its 10,000-odd cells, and
+        # a list of them all took about 2 MB, freshly paged in, a search).
+        self._passable = ok.tobytes()
         # A step's cost factor and the cell's distance to the goal, as the
         # scalar expressions 1 + max(0, prefer - c) / prefer and
         # math.hypot(i - ti, j - tj) * cell would give them.
         pad = np.zeros((nx + 2, my))
         pad[1:-1, 1:-1] = 1.0 + np.maximum(0.0, prefer - room) / prefer
-        self._weight: list[float] = pad.ravel().tolist()
+        self._weight = pad.reshape(-1).data
         table = _hypot_table(max(nx, ny))
+        pad = np.zeros((nx + 2, my))
         pad[1:-1, 1:-1] = (table[np.abs(np.arange(nx) - t[0])][:, np.abs(np.arange(ny) - t[1])]
                            * cell)
-        self._guess: list[float] = pad.ravel().tolist()
+        self._guess = pad.reshape(-1).data
         self._steps = [(di * my + dj, math.hypot(di, dj) * cell) for di in (-1, 0, 1)
                        for dj in (-1, 0, 1) if di or dj]
         self._sk, self._tk = (s[0] + 1) * my + s[1] + 1, (t[0] + 1) * my + t[1] + 1
@@ -700,14 +705,16 @@ class _GridAstar:
 
 
 class _Pull:
-    """The grid path ``pts`` (cell rooms ``rooms``; ``rl`` the room grid)
+    """The grid path ``pts`` (cell rooms ``rooms``; ``room`` the room grid)
     pulled straight wherever a straight leg has as much room, up to
     ``prefer``, as the cells it replaces, in slices (:meth:`advance`);
     :attr:`out` is then the waypoints after the first."""
 
-    def __init__(self, pts: list[Point], rooms: list[float], rl: list[list[float]],
+    def __init__(self, pts: list[Point], rooms: list[float], room: npt.NDArray[np.float64],
                  prefer: float, cell: float) -> None:
-        self._pts, self._rooms, self._rl = pts, rooms, rl
+        self._pts, self._rooms = pts, rooms
+        self._nx, self._ny = room.shape
+        self._rl = room.reshape(-1).data  # room[i, j] is rl[i * ny + j]
         self._prefer, self._cell = prefer, cell
         self._legs: list[Point] = []
         self._a = 0
@@ -716,7 +723,7 @@ class _Pull:
 
     def _straight(self, a: int, b: int) -> bool:
         rl, pts, cell = self._rl, self._pts, self._cell
-        nx, ny = len(rl), len(rl[0])
+        nx, ny = self._nx, self._ny
         low = min(min(self._rooms[a:b + 1]), self._prefer) - 1e-9
         (ax, ay), (bx, by) = pts[a], pts[b]
         ex, ey = bx - ax, by - ay
@@ -726,7 +733,7 @@ class _Pull:
             j = int((ay + ey * k / n) / cell)
             i = 0 if i < 0 else nx - 1 if i >= nx else i
             j = 0 if j < 0 else ny - 1 if j >= ny else j
-            if rl[i][j] < low:
+            if rl[i * ny + j] < low:
                 return False
         return True
 

@@ -249,6 +249,28 @@ def test_a_grid_route_cut_into_slices_of_work_is_the_same_route() -> None:
     assert many >= 10  # most routes took many slices
 
 
+def test_a_grid_route_s_setup_holds_no_python_object_per_cell() -> None:
+    """A search's grids are flat buffers, not lists of a Python float per
+    cell: a 7 x 5 m arena at 0.05 m cells (14,000 cells) takes under 1 MB
+    to set up and to search, where lists of its room, weights and distances
+    to the goal took 2 MB; pages freshly mapped for those were most of a
+    leader's costliest step."""
+    import tracemalloc
+
+    m = StaticMap((7.0, 5.0), (_box(3.0, 0.0, 3.4, 3.8),), (6.5, 0.5), 0.4)
+    discs = tuple((1.0 + 0.3 * k, 4.4, 0.1) for k in range(12))
+    planner.grid_route(m, (0.5, 0.5), (6.5, 0.5), (), 0.15, 0.1, 0.2, 0.05)  # the map's field
+    tracemalloc.start()
+    try:
+        search = planner.GridRoute(m, (0.5, 0.5), (6.5, 0.5), discs, 0.15, 0.1, 0.2, 0.05)
+        search.advance(planner.ROUTE_SETUP_WORK)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 1_000_000, peak
+    assert search.advance(math.inf) and search.result is not None
+
+
 def test_the_router_s_reach_check_agrees_with_a_breadth_first_search() -> None:
     # grid_route answers None without its A* when the goal cell cannot be
     # reached; _reaches must agree with a plain search over the eight neighbours
