@@ -252,7 +252,7 @@ def test_a_grid_route_cut_into_slices_of_work_is_the_same_route() -> None:
 def test_a_grid_route_s_setup_holds_no_python_object_per_cell() -> None:
     """A search's grids are flat buffers, not lists of a Python float per
     cell: a 7 x 5 m arena at 0.05 m cells (14,000 cells) takes under 1 MB
-    to set up and to search, where lists of its room, weights and distances
+    to set up, where lists of its room, weights and distances
     to the goal took 2 MB; pages freshly mapped for those were most of a
     leader's costliest step."""
     import tracemalloc
