@@ -559,7 +559,9 @@ def grid_route(smap: StaticMap, start: Point, goal: Point, discs: Discs, need: f
 
 #: :class:`GridRoute`'s work, in A* cells expanded (about 4 us each here):
 #: what its setup costs (the room grid, the passable cells, one labelling),
-#: and one straight-leg check of the path's pulling (about 30 us).
+#: and one straight-leg check of the path's pulling (about 20-30 us). The
+#: setup now takes 0.3-0.5 ms, less than its count says; the count stays,
+#: so that the leader's searches end on the ticks they did.
 ROUTE_SETUP_WORK = 400
 ROUTE_STRAIGHT_WORK = 8
 
