@@ -133,6 +133,9 @@ DEFAULTS: dict[str, tuple[float, str, str]] = {
     "push_lean_deg": (5.0, "deg", "choice: while the pusher heads more than this off the "
                       "leader's bearing (the chain leans), Alg. 3's centring turn counts only "
                       "towards the leader (docs/history/2026-12-24-chain-lean.md)"),
+    "push_turn_radius_r": (3.0, "r", "choice: with an object ahead the pusher turns on an arc "
+                           "no tighter than this: pivoting against the chain pries the object "
+                           "ahead out of it sideways"),
 }
 
 
@@ -201,6 +204,7 @@ class Gains:
     push_flank: float
     push_pack_slack: float
     push_lean: float
+    push_turn_radius: float
     chain: float
     """Leader-to-pusher centre distance with the objects packed between them
     (eq. (1)), from the scenario's object radii."""
@@ -285,6 +289,7 @@ def gains(config: AgentConfig) -> Gains:
         push_flank=t["push_flank_r"] * r,
         push_pack_slack=t["push_pack_slack_r"] * r,
         push_lean=math.radians(t["push_lean_deg"]),
+        push_turn_radius=t["push_turn_radius_r"] * r,
         chain=2 * r + sum(2 * o for o in config.object_radii),
         object_max=max(config.object_radii, default=0.0),
     )

@@ -37,6 +37,9 @@ than ``push_lean`` off the leader's bearing, a centring turn away from the
 leader counts for nothing (:func:`centring_turn`). The object-ahead term
 holds whatever heading the centring turn gives, and a row's gap (one guider
 dead, another cycling) reads as free (docs/history/2026-12-24-chain-lean.md).
+With an object ahead the turn is bounded by the speed, |w| <= v /
+``push_turn_radius``: an arc, never a pivot on the spot, which pries the
+object ahead (the e-puck team's small ball) out of the chain sideways.
 When the leader is beyond range-and-bearing reach (a chain of three
 objects is nearly as long as the reach, and longer once it buckles) the
 same law holds with the compass direction in which the pusher last saw the
@@ -251,4 +254,8 @@ class PusherController:
             # slow down over the last stretch before the objects are packed
             gap = lead.distance - chain_length(config) - g.push_pack_slack
             v = min(v, max(0.2 * g.push_speed, 2.0 * gap))
+        if obj is not None and v > 0.0:
+            # against the objects, an arc, never a pivot: turning on the spot
+            # pries the object ahead out of the chain sideways
+            w = clamp(w, -v / g.push_turn_radius, v / g.push_turn_radius)
         return new, Command(v, w), out

@@ -124,6 +124,25 @@ def test_the_centring_turn_never_leans_the_chain_further() -> None:
     assert centring_turn(0.02, 0.14, None, g) == centre
 
 
+def test_against_an_object_the_pusher_turns_on_an_arc_never_on_the_spot() -> None:
+    # In the e-puck layouts the small rear ball (r 0.02 between the pusher
+    # and the 0.035 m ball) was pried out of the chain sideways where the
+    # pusher, creeping up to the packed chain at a fifth of its speed,
+    # turned 0.2 rad/s towards the leader's bearing: a pivot against it.
+    g = gains(CFG)
+    c = PusherController()
+    both = ring(a90=0.05, am90=0.05)
+    lead = Neighbour("L", chain_length(CFG) + g.push_pack_slack + 0.002, math.radians(30))
+    s, cmd, _ = c.step(c.initial_state(CFG), packet(ring(a90=0.05, am90=0.05, a0=0.01),
+                                                    [lead]), CFG)
+    assert s.mode == PUSHING and 0.0 < cmd.v < g.push_speed  # creeping up to the pack
+    # an arc of three radii at least (push_turn_radius), turning towards the leader
+    assert cmd.omega > 0.0 and cmd.v / cmd.omega >= 3 * PARAMS.radius - 1e-9
+    # nothing ahead: it turns as before, at the rate the laws give (an arc under r)
+    _, free, _ = c.step(c.initial_state(CFG), packet(both, [lead]), CFG)
+    assert free.v / free.omega < PARAMS.radius
+
+
 def test_pusher_relays_gossip_and_orders() -> None:
     # A guider behind the formation may have only the pusher in radio reach.
     c = PusherController()
