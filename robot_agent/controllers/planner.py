@@ -582,7 +582,6 @@ class GridRoute:
         self.result: tuple[Point, ...] | None = None
         self._astar: _GridAstar | None = None
         self._pull: _Pull | None = None
-        self._room: npt.NDArray[np.float64] | None = None
 
     def advance(self, work: float) -> bool:
         """Spend about ``work`` on the search (setup, A*, pulling straight, in
@@ -595,7 +594,7 @@ class GridRoute:
             elif self._astar is not None:
                 work = self._astar.advance(work)
                 if self._astar.cells is not None:
-                    self._pull = self._astar_pull(self._astar.cells)
+                    self._pull = self._astar_pull(self._astar.cells, self._astar.room)
             else:
                 work -= ROUTE_SETUP_WORK
                 self._astar = self._setup()
@@ -603,7 +602,6 @@ class GridRoute:
                     self.done = True
         if self.done:  # an ended search keeps its result only (the leader remembers many)
             self._astar = self._pull = None
-            self._room = None
         return self.done
 
     def _setup(self) -> _GridAstar | None:
@@ -617,7 +615,6 @@ class GridRoute:
         s, t = index(self.start), index(self.goal)
         if room[t] <= 0.0:
             return None
-        self._room = room
         esc = escape / cell
         # Passable cells, on a grid with a border of impassable ones so that a
         # neighbour never needs a bounds check; cell (i, j) is i * my + j of the
@@ -633,9 +630,9 @@ class GridRoute:
             return None
         return _GridAstar(ok, room, s, t, prefer, cell)
 
-    def _astar_pull(self, cells: list[tuple[int, int]]) -> _Pull:
-        cell, prefer, room = self._args[5], self._args[3], self._room
-        assert room is not None
+    def _astar_pull(self, cells: list[tuple[int, int]], room: npt.NDArray[np.float64]
+                    ) -> _Pull:
+        cell, prefer = self._args[5], self._args[3]
         pts = [self.start, *(((i + 0.5) * cell, (j + 0.5) * cell) for i, j in cells[1:-1]),
                self.goal]
         return _Pull(pts, [float(room[i, j]) for i, j in cells], room, prefer, cell)
@@ -650,9 +647,9 @@ class _GridAstar:
                  t: tuple[int, int], prefer: float, cell: float) -> None:
         nx, ny = room.shape
         my = self._my = ny + 2
-        # The grids as flat buffers read one cell at a time (no Python object
-        # per cell: a search reads a few hundred of its 10,000-odd cells, and
-        # a list of them all took about 2 MB, freshly paged in, a search).
+        self.room = room
+        # The grids as flat buffers read one cell at a time: no Python object
+        # per cell (a search reads a few hundred of its 10,000-odd cells).
         self._passable = ok.tobytes()
         # A step's cost factor and the cell's distance to the goal, as the
         # scalar expressions 1 + max(0, prefer - c) / prefer and

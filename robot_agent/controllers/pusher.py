@@ -38,8 +38,8 @@ leader counts for nothing (:func:`centring_turn`). The object-ahead term
 holds whatever heading the centring turn gives, and a row's gap (one guider
 dead, another cycling) reads as free (docs/history/2026-12-24-chain-lean.md).
 With an object ahead the turn is bounded by the speed, |w| <= v /
-``push_turn_radius``: an arc, never a pivot on the spot, which pries the
-object ahead (the e-puck team's small ball) out of the chain sideways.
+``push_turn_radius``: an arc, never a pivot on the spot (a pivot pries the
+object ahead, the e-puck team's small ball, out of the chain sideways).
 When the leader is beyond range-and-bearing reach (a chain of three
 objects is nearly as long as the reach, and longer once it buckles) the
 same law holds with the compass direction in which the pusher last saw the
