@@ -560,8 +560,8 @@ def grid_route(smap: StaticMap, start: Point, goal: Point, discs: Discs, need: f
 #: :class:`GridRoute`'s work, in A* cells expanded (about 4 us each here):
 #: what its setup costs (the room grid, the passable cells, one labelling),
 #: and one straight-leg check of the path's pulling (about 20-30 us). The
-#: setup now takes 0.3-0.5 ms, less than its count says; the count stays,
-#: so that the leader's searches end on the ticks they did.
+#: setup takes 0.3-0.5 ms, less than its count says; the count stays, so
+#: that the leader's searches end on the ticks they did.
 ROUTE_SETUP_WORK = 400
 ROUTE_STRAIGHT_WORK = 8
 
@@ -641,7 +641,8 @@ class GridRoute:
 class _GridAstar:
     """:func:`grid_route`'s A* from cell ``s`` to ``t`` over the passable
     cells ``ok`` (bordered), in slices (:meth:`advance`); :attr:`cells` is
-    then the path's cells, ``s`` first. ``t`` must be reachable."""
+    then the path's cells, ``s`` first, and :attr:`room` the room grid the
+    path is pulled straight on. ``t`` must be reachable."""
 
     def __init__(self, ok: np.ndarray, room: np.ndarray, s: tuple[int, int],
                  t: tuple[int, int], prefer: float, cell: float) -> None:
