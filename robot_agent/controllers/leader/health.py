@@ -74,6 +74,8 @@ def assess(s: LeaderState, table: radio.Table, tick: int, x: float, y: float, re
     if silent:  # who still hears whom: only worked out when someone is silent
         seen_by = witnessed(table, s, sent, reach, g)
         dead.extend(i for i in silent if seen_by(i))
+    if tick > radio.KEEP_AGES * g.dead_ticks:
+        dead.extend(_forgotten(s, table))
     revived = [e for e in table if e[0] in dead and e[4] <= g.dead_ticks // 2]
     dead = [i for i in dead if all(e[0] != i for e in revived)]
     dead_t = tuple(sorted(dead))
@@ -86,6 +88,26 @@ def assess(s: LeaderState, table: radio.Table, tick: int, x: float, y: float, re
     for rv in revived:
         readopt(h, rv, s, tick, x, y, g)
     return h
+
+
+def _forgotten(s: LeaderState, table: radio.Table) -> list[str]:
+    """Guiders of the rows, not yet dead, that the gossip has forgotten: cut
+    off with a group for so long (``KEEP_AGES`` times ``dead_after``) that
+    every table dropped their entries. Nobody can order them, and an order
+    to one would wait for ever: they are taken for dead, and re-adopted if
+    heard of again."""
+    known = {e[0] for e in table}
+    return [i for row in s.rows for i in row if i not in known and i not in s.dead]
+
+
+def drop(h: Health, ids: tuple[str, ...]) -> None:
+    """Take ``ids`` for dead: out of the rows and the travellers."""
+    if not ids:
+        return
+    h.dead = tuple(sorted({*h.dead, *ids}))
+    h.rows = (tuple(i for i in h.rows[0] if i not in ids),
+              tuple(i for i in h.rows[1] if i not in ids))
+    h.travellers = [t for t in h.travellers if t.id not in ids]
 
 
 def readopt(h: Health, rv: radio.Entry, s: LeaderState, tick: int, x: float, y: float,
