@@ -677,7 +677,7 @@ def test_a_row_s_rearmost_guider_falls_back_beside_the_pusher_when_no_way_reache
     push = (3.43, 0.95)
     pick = pick_rear(rows, est, Side.RIGHT, push, 4.4, 1.08, 0.0, smap, g)
     assert pick is not None
-    gid, style, lane, tgt = pick
+    gid, style, lane, tgt = pick[:4]
     assert gid == "G12" and style == -1  # comes in from ahead
     assert math.hypot(tgt[0] - push[0], tgt[1] - push[1]) < g.push_flank
     assert tgt[1] < push[1] and tgt[0] >= push[0]  # on the right, not behind the box

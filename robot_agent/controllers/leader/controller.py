@@ -95,6 +95,7 @@ class LeaderController:
         stands = t.mode == STOP_S and not t.travellers and t.all_stop
         if stands and pick is not None and pick.ready:
             t.travellers.append(pick.traveller(n, t.percept.tick))
+            health.drop(t.health, pick.drops)
             n += 1
         if t.mode == STOP_S and not t.done:
             if not t.travellers and t.all_stop:
@@ -113,7 +114,7 @@ class LeaderController:
             phis=(phis[0], phis[1]), ticks=s.ticks + 1 if t.mode == s.mode else 0,
             push_last=t.push_last, pusher_heard=s.pusher_heard or t.report is not None,
             wall=wall, creep=creep, scans=(t.scans[0], t.scans[1]), rear_scan=t.rear_scan,
-            ahead_scan=t.ahead_scan,
+            rear_route=t.rear_route, ahead_scan=t.ahead_scan,
             tactic="" if pick is None else f"{pick.kind}: {pick.why}",
         )
         wire: list[Payload] = [orders.beacon(new), *out]

@@ -243,6 +243,26 @@ def lane_search(gid: str, p0: Point, smap: StaticMap, start: Point, goal: Point,
                                         fixed))
 
 
+def team_lane_search(est: dict[str, Point], gid: str, goal: Point, x: float, y: float,
+                     smap: StaticMap, g: Gains, push: Point) -> LaneSearch:
+    """A routed lane for guider ``gid`` from where it stands to ``goal``,
+    round the leader at (x, y), the pusher, the objects' line between them
+    and the other guiders: it keeps a body's width from each, r + 2
+    ``lane_clear`` from the map, and runs down the middle of the passages
+    it takes."""
+    body = 2 * g.r + 0.25 * g.eps
+    wide = max(g.r, g.object_max) + g.r + 0.25 * g.eps  # round the objects' line
+    n = max(2, math.ceil(math.hypot(x - push[0], y - push[1]) / g.plan_grid))
+    fixed = ((x, y, body), (push[0], push[1], body),
+             *((push[0] + (x - push[0]) * i / n, push[1] + (y - push[1]) * i / n, wide)
+               for i in range(1, n)))
+    discs = tuple((round(qx, 2), round(qy, 2), body) for i, (qx, qy) in sorted(est.items())
+                  if i != gid)
+    p0 = est[gid]
+    return lane_search(gid, p0, smap, (round(p0[0], 2), round(p0[1], 2)), goal, discs, fixed,
+                       g.r + 2 * g.lane_clear, g.r, body, g.plan_grid)
+
+
 def search_on(lane: LaneSearch, work: float) -> bool:
     """Spend ``work`` on ``lane``'s search; whether it has ended (then it is
     remembered for :func:`lane_search`)."""

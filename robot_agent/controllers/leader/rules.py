@@ -15,17 +15,18 @@ import math
 from collections.abc import Callable
 
 from robot_agent.controllers._common import wrap
-from robot_agent.controllers.formation import SIDES, Side
+from robot_agent.controllers.formation import SIDES, Point, Side
 from robot_agent.controllers.leader.guards import pusher_near
-from robot_agent.controllers.leader.state import STOP_S, Pick
+from robot_agent.controllers.leader.state import STOP_S, Pick, RearPick
 from robot_agent.controllers.leader.tactics.alternating import (
     pick_creep,
     pick_gather,
     scan_ahead,
 )
-from robot_agent.controllers.leader.tactics.rear import scan_rear
-from robot_agent.controllers.leader.tactics.shift import CANDIDATES_COST, Budget
+from robot_agent.controllers.leader.tactics.rear import scan_rear, scan_rear_route
+from robot_agent.controllers.leader.tactics.shift import CANDIDATES_COST, ROUTE_COST, Budget
 from robot_agent.controllers.leader.tick import Tick
+from robot_agent.interfaces import StaticMap
 
 Tactic = Callable[[Tick], Pick | None]
 
@@ -47,20 +48,41 @@ def rear_fill(t: Tick) -> Pick | None:
     if t.mode != STOP_S or t.want_rear is None or t.push_last is None or t.rear_busy:
         return None
     side = t.want_rear
-    prior = t.s.rear_scan
-    start = prior[1] if prior is not None and prior[0] == int(side) else 0
-    p, resume = scan_rear(t.rows, t.est, side, t.push_last, t.x, t.y, t.gamma, t.smap, t.g,
-                          t.keep(), t.budget, start)
-    if resume is not None:
-        t.rear_scan = (int(side), resume)
+    routed = t.nolane[side.index] and t.smap is not None
+    prior, route = t.s.rear_scan, t.s.rear_route
+    p: RearPick | None = None
+    if not (routed and route is not None and route.side == int(side)):
+        start = prior[1] if prior is not None and prior[0] == int(side) else 0
+        p, resume = scan_rear(t.rows, t.est, side, t.push_last, t.x, t.y, t.gamma, t.smap,
+                              t.g, t.keep(), t.budget, start, head=t.done)
+        if resume is not None:
+            t.rear_scan = (int(side), resume)
+            routed = False
+    if p is None and routed and t.smap is not None:  # a routed pass goes on to its end
+        p = _routed_rear(t, side, t.push_last, t.smap)
     if p is None or p.guider in t.unheard:
         return None
     from_behind = p.style == side.style
     fall = p.guider in t.rows[side.index]
     return Pick("fall-back" if fall else "rear-fill", p.guider, side, p.style, p.lane,
                 p.target, wrap(t.gamma if from_behind else t.gamma + math.pi),
-                ready=t.done or t.both_guarded,
+                ready=t.done or t.both_guarded, drops=p.drops,
                 why=f"pusher unflanked on side {int(side)}, its row ends ahead of it")
+
+
+def _routed_rear(t: Tick, side: Side, push: Point, smap: StaticMap) -> RearPick | None:
+    """Every fixed lane of a rear fill is closed and no lane reaches side
+    k's slot either: a routed lane's search, one candidate a tick
+    (:func:`~robot_agent.controllers.leader.tactics.rear.scan_rear_route`).
+    It takes a routed lane's share of the tick's budget, or that share
+    beyond it when the sides' searches have taken it (as a fill ahead does):
+    else their searches, which go on while nobody reaches the side, would
+    leave it none for ever."""
+    if not t.budget.take(ROUTE_COST):
+        t.budget = Budget(0)
+    p, t.rear_route = scan_rear_route(t.rows, t.est, side, push, t.x, t.y, t.gamma, smap,
+                                      t.g, t.keep(), t.model_radio()[0], t.s.rear_route)
+    return p
 
 
 def fill_ahead(t: Tick) -> Pick | None:

@@ -68,6 +68,16 @@ class SideScan(NamedTuple):
     route: LaneSearch | None = None
 
 
+class RearRoute(NamedTuple):
+    """A routed rear fill's search (:func:`tactics.rear.scan_rear_route`),
+    spread over ticks: the side (1, 2) it fills, the candidate it goes on
+    from, and that candidate's search while it takes more than a tick's work."""
+
+    side: int
+    next: int = 0
+    route: LaneSearch | None = None
+
+
 class LeadIn(NamedTuple):
     """The path being planned behind its lead-in (:func:`path.plan`), one
     planner call a tick: the legs so far, where the next one starts and the
@@ -114,6 +124,8 @@ class LeaderState:
     rear_scan: tuple[int, int] | None = None
     """A rear fill's search still under way: the side (1, 2) and the lane
     it goes on from (:func:`tactics.rear.scan_rear`)."""
+    rear_route: RearRoute | None = None
+    """A routed rear fill's search still under way."""
     ahead_scan: tuple[int, int] | None = None
     """A fill ahead's search still under way: the side (1, 2) and the option
     of its slot search it goes on from (:func:`tactics.alternating.scan_ahead`)."""
@@ -145,6 +157,9 @@ class RearPick(NamedTuple):
     lane: tuple[Point, ...]
     target: Point
     """Map frame: where it lines up by itself."""
+    drops: tuple[str, ...] = ()
+    """Guiders its leaving cuts off from the leader's radio, taken for dead
+    when it is ordered (:func:`tactics.rear.route_candidates`)."""
 
 
 class GatherPick(NamedTuple):
@@ -192,6 +207,9 @@ class Pick:
     ready: bool = True
     """Orderable this tick (a rear fill waits while a side is unguarded on the way)."""
     why: str = ""
+    drops: tuple[str, ...] = ()
+    """Guiders taken for dead when it is ordered: those its guider alone
+    relays for, stranded behind an obstacle (re-adopted if heard again)."""
 
     def traveller(self, n: int, tick: int) -> Traveller:
         """The traveller its order (number ``n``) makes."""

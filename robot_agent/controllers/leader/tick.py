@@ -16,7 +16,14 @@ from robot_agent.controllers.leader.guards import (
 )
 from robot_agent.controllers.leader.health import Health
 from robot_agent.controllers.leader.radio_graph import RadioGraph, graphs, hang_keep
-from robot_agent.controllers.leader.state import MOVE, LeaderState, SideScan, SlotPick, Traveller
+from robot_agent.controllers.leader.state import (
+    MOVE,
+    LeaderState,
+    RearRoute,
+    SideScan,
+    SlotPick,
+    Traveller,
+)
 from robot_agent.controllers.leader.tactics.shift import (
     ROUTE_COST,
     Budget,
@@ -84,6 +91,8 @@ class Tick:
     rear_scan: tuple[int, int] | None = None
     """A rear fill's search the budget cut short this tick: its side and the
     lane to go on from (the leader holds meanwhile)."""
+    rear_route: RearRoute | None = None
+    """A routed rear fill's search going on next tick."""
     ahead_scan: tuple[int, int] | None = None
     """The same for a fill ahead's search: its side and the option of its
     slot search to go on from."""

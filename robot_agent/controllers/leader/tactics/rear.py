@@ -7,6 +7,7 @@ from collections.abc import Callable, Iterator, Sequence
 from functools import partial
 from typing import NamedTuple
 
+from robot_agent.controllers import radio as gossip
 from robot_agent.controllers.formation import (
     Point,
     Rows,
@@ -14,9 +15,16 @@ from robot_agent.controllers.formation import (
     corridor_entry,
     frame,
 )
-from robot_agent.controllers.leader.lanes import lane_clear, robots_clear, route_lane
-from robot_agent.controllers.leader.state import RearPick
-from robot_agent.controllers.leader.tactics.shift import Budget
+from robot_agent.controllers.leader.lanes import (
+    lane_clear,
+    robots_clear,
+    route_lane,
+    search_on,
+    team_lane_search,
+)
+from robot_agent.controllers.leader.radio_graph import RadioGraph
+from robot_agent.controllers.leader.state import RearPick, RearRoute
+from robot_agent.controllers.leader.tactics.shift import ROUTE_WORK, Budget
 from robot_agent.interfaces import StaticMap
 from robot_agent.params import Gains
 
@@ -60,15 +68,18 @@ def pick_rear(rows: Rows, est: dict[str, Point],
 
 def scan_rear(rows: Rows, est: dict[str, Point], side: Side, push: Point, x: float, y: float,
               gamma: float, smap: StaticMap | None, g: Gains, keep: frozenset[str],
-              budget: Budget, start: int = 0) -> tuple[RearPick | None, int | None]:
+              budget: Budget, start: int = 0, head: bool = False
+              ) -> tuple[RearPick | None, int | None]:
     """:func:`pick_rear` within ``budget`` (a lane checked against the map
     costs one; the first is checked even with none left, so that the search
     ends although the sides' take the budget), from its ``start``-th lane on:
     the pick, and where to go on from next tick if the budget ran out first
-    (None: every lane was tried)."""
+    (None: every lane was tried). ``head``: a row's head may fall back (at
+    the path's end, where the leader's slots guard nothing)."""
     need = g.r + g.lane_clear
     body = 2 * g.r + 0.25 * g.eps
-    for n, lazy in enumerate(_options(rows, est, side, push, x, y, gamma, g, keep)):
+    standing = {**est, gossip.PUSHER: push}  # a lane up the corridor stops short of the pusher
+    for n, lazy in enumerate(_options(rows, est, side, push, x, y, gamma, g, keep, head)):
         if n < start:
             continue  # tried on an earlier tick: not even built
         opt = lazy()
@@ -77,7 +88,7 @@ def scan_rear(rows: Rows, est: dict[str, Point], side: Side, push: Point, x: flo
         if not budget.take() and n > start:  # one lane a tick at least
             return None, n
         if lane_clear(smap, opt.pts, need, 0.5 * g.r) \
-                and (not opt.robots or robots_clear(est, opt.pick.guider, opt.pts, body)):
+                and (not opt.robots or robots_clear(standing, opt.pick.guider, opt.pts, body)):
             return opt.pick, None
     return None, None
 
@@ -88,7 +99,8 @@ _Lazy = Callable[[], _Option]
 
 
 def _options(rows: Rows, est: dict[str, Point], side: Side, push: Point, x: float, y: float,
-             gamma: float, g: Gains, keep: frozenset[str]) -> Iterator[_Lazy]:
+             gamma: float, g: Gains, keep: frozenset[str], head: bool = False
+             ) -> Iterator[_Lazy]:
     """Every lane :func:`pick_rear` tries, in its order."""
     theirs = [i for i in rows[side.other.index] if i in est]
     mine = [i for i in rows[side.index] if i in est]
@@ -98,7 +110,7 @@ def _options(rows: Rows, est: dict[str, Point], side: Side, push: Point, x: floa
                 yield from _tail_lanes(rows, est, theirs, mine, side, push, ahead, x, y,
                                        gamma, g)
         yield from _cross_behind(theirs, est, side, push, x, y, gamma, g, keep)
-    yield from _fall_back(mine, est, side, push, x, y, gamma, g, keep)
+    yield from _fall_back(mine if head else mine[1:], est, side, push, x, y, gamma, g, keep)
 
 
 def _aheads(g: Gains) -> tuple[float, ...]:
@@ -188,8 +200,9 @@ def _cross_behind(theirs: Sequence[str], est: dict[str, Point], side: Side, push
 
 def _fall_back(mine: Sequence[str], est: dict[str, Point], side: Side, push: Point, x: float,
                y: float, gamma: float, g: Gains, keep: frozenset[str]) -> Iterator[_Lazy]:
-    """A rear fill from ``side``'s row itself: its rearmost guider standing ahead of
-    the pusher (never the head) walks back along the row's line to a point
+    """A rear fill from ``side``'s row itself (``mine``: the guiders of it that
+    may go, the head only at the path's end): its rearmost guider standing ahead of
+    the pusher walks back along the row's line to a point
     beside the pusher, coming in from ahead.
 
     The last resort: the first box just behind the pusher closes every way
@@ -200,7 +213,7 @@ def _fall_back(mine: Sequence[str], est: dict[str, Point], side: Side, push: Poi
     along, lateral, pt = frame(x, y, gamma)
     sk = side.sign
     ap = along(push)
-    fall = [i for i in mine[1:] if along(est[i]) > ap + off + width and i not in keep]
+    fall = [i for i in mine if along(est[i]) > ap + off + width and i not in keep]
     if not fall:
         return
     gid = min(fall, key=lambda i: along(est[i]))
@@ -211,3 +224,73 @@ def _fall_back(mine: Sequence[str], est: dict[str, Point], side: Side, push: Poi
             return
         yield partial(_option, gid, side.other.style, [p0, pt(along(tgt) + width, lateral(tgt))],
                       tgt, False)
+
+
+def route_candidates(rows: Rows, est: dict[str, Point], side: Side, push: Point, x: float,
+                     y: float, gamma: float, g: Gains, keep: frozenset[str],
+                     radio: RadioGraph) -> list[tuple[str, tuple[str, ...]]]:
+    """Whom a routed rear fill may send to ``side``: the other row's guiders
+    but its head, nearest the pusher first; none unless that row has at
+    least two more guiders level with the pusher or ahead of it than row k
+    (those behind an obstacle the pusher has passed flank nothing, whichever
+    row they are in). Of the guiders ``keep`` holds, only a radio bridge
+    whose leaving cuts off (``radio``: the model's graph) nobody but such
+    guiders behind the pusher: they stand stranded, and waiting for them
+    would wait for ever. Each with the guiders its leaving cuts off."""
+    along = frame(x, y, gamma)[0]
+    back = along(push) - (2 * g.r + g.s_desired)
+    theirs = [i for i in rows[side.other.index] if i in est]
+    mine = [i for i in rows[side.index] if i in est]
+    level = sum(along(est[i]) > back for i in theirs) - sum(along(est[i]) > back for i in mine)
+    if level < 2:
+        return []
+    heard = radio.reach()
+
+    def cut(gid: str) -> tuple[str, ...] | None:
+        if gid not in keep:
+            return ()
+        lost = heard - radio.reach(skip=gid) - {gid, "L", "P"}
+        if lost and all(i in est and along(est[i]) <= back for i in lost):
+            return tuple(sorted(lost))
+        return None
+
+    out = [(i, c) for i in theirs[1:] if (c := cut(i)) is not None]
+    return sorted(out, key=lambda ic: math.hypot(est[ic[0]][0] - push[0],
+                                                 est[ic[0]][1] - push[1]))
+
+
+def scan_rear_route(rows: Rows, est: dict[str, Point], side: Side, push: Point, x: float,
+                    y: float, gamma: float, smap: StaticMap, g: Gains, keep: frozenset[str],
+                    radio: RadioGraph, prior: RearRoute | None
+                    ) -> tuple[RearPick | None, RearRoute | None]:
+    """A rear fill along a routed lane (:func:`team_lane_search`) to the
+    point beside the pusher on ``side``, for one candidate of
+    :func:`route_candidates` a tick, going on from ``prior``: the pick, and
+    the search to go on with next tick (None: the pass has ended).
+
+    For when every fixed lane of :func:`pick_rear` is closed: a row stranded
+    behind the box on its side of a gap and the pusher stopped just past
+    the gap's end, unflanked on that side. The only way there is round the
+    leader's front, from the other row's guiders past the gap; the fixed
+    front lane runs along the row's outside, which the other box closes for
+    the row's tail."""
+    ids = route_candidates(rows, est, side, push, x, y, gamma, g, keep, radio)
+    start = prior.next if prior is not None and prior.side == int(side) else 0
+    if start >= len(ids):
+        return None, None
+    gid, drops = ids[start]
+    along, lateral, pt = frame(x, y, gamma)
+    tgt = pt(along(push), lateral(push) + side.sign * (2 * g.r + g.eps))
+    pending = prior.route if prior is not None and prior.side == int(side) else None
+    lane = pending if pending is not None and pending.gid == gid else \
+        team_lane_search(est, gid, tgt, x, y, smap, g, push)
+    if not search_on(lane, ROUTE_WORK):
+        return None, RearRoute(int(side), start, lane)
+    route = lane.search.result
+    if not route:
+        return None, RearRoute(int(side), start + 1) if start + 1 < len(ids) else None
+    p0 = lane.p0
+    last = route[-2] if len(route) > 1 else p0
+    ahead = along(tgt) - along(last) < 0  # its last leg runs back along the formation
+    legs = tuple((px - p0[0], py - p0[1]) for px, py in route[:-1])
+    return RearPick(gid, -side.style if ahead else side.style, legs, tgt, drops), None

@@ -19,10 +19,10 @@ from robot_agent.controllers.leader.lanes import (
     LaneSearch,
     gap_clear,
     lane_clear,
-    lane_search,
     robots_clear,
     route_lane,
     search_on,
+    team_lane_search,
 )
 from robot_agent.controllers.leader.state import SlotPick
 from robot_agent.interfaces import StaticMap
@@ -200,18 +200,8 @@ def _lane_search(est: dict[str, Point], gid: str, row: int, x: float, y: float, 
     objects' line between them and the other guiders."""
     off = 2 * g.r + g.eps
     width = 2 * g.r + g.s_desired
-    body = 2 * g.r + 0.25 * g.eps
     goal = frame(x, y, gamma)[2](0.0, row_sign(row) * (off + width))
-    wide = max(g.r, g.object_max) + g.r + 0.25 * g.eps  # round the objects' line
-    n = max(2, math.ceil(math.hypot(x - push[0], y - push[1]) / g.plan_grid))
-    fixed = ((x, y, body), (push[0], push[1], body),
-             *((push[0] + (x - push[0]) * i / n, push[1] + (y - push[1]) * i / n, wide)
-               for i in range(1, n)))
-    discs = tuple((round(qx, 2), round(qy, 2), body) for i, (qx, qy) in sorted(est.items())
-                  if i != gid)
-    p0 = est[gid]
-    return lane_search(gid, p0, smap, (round(p0[0], 2), round(p0[1], 2)), goal, discs, fixed,
-                       g.r + 2 * g.lane_clear, g.r, body, g.plan_grid)
+    return team_lane_search(est, gid, goal, x, y, smap, g, push)
 
 
 def candidates(rows: Rows, est: dict[str, Point],
