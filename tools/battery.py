@@ -38,6 +38,10 @@ def register(sub: Any) -> None:
     p.add_argument("--rows", metavar="FILE",
                    help="append each run's row to FILE (JSON lines) as it ends: an "
                         "interrupted battery keeps what it ran")
+    p.add_argument("--recheck", type=float, metavar="MS",
+                   help="run again each file whose worst step took more than MS ms of CPU, "
+                        "and keep each role's lower worst step of the two runs (the same "
+                        "seed makes the same steps; the machine's noise differs)")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=cmd_battery)
 
@@ -65,7 +69,29 @@ def battery_row(row: dict[str, Any]) -> dict[str, Any]:
         "worst_step_ms": s.get("worst_step_ms", {}),
         "worst_step_cpu_ms": s.get("worst_step_cpu_ms", {}),
         "wall_s": s["wall_time_s"],
+        "trajectory_sha256": s.get("trajectory_sha256"),
     }
+
+
+def worst_cpu(row: dict[str, Any]) -> float:
+    """The row's worst controller step over its roles, ms of CPU (0 if none)."""
+    return max((v for v in (row.get("worst_step_cpu_ms") or {}).values() if v is not None),
+               default=0.0)
+
+
+def merge_recheck(row: dict[str, Any], again: dict[str, Any]) -> dict[str, Any]:
+    """``row`` with its run's second go ``again``: each role's lower worst
+    step, both kept (``worst_step_cpu_ms_runs``). A second go whose trajectory
+    differs (or that did not run) is not merged: ``recheck`` says why."""
+    if not _ran(again):
+        return {**row, "recheck": "did not run: " + again.get("failed", again.get("invalid", ""))}
+    if again["trajectory_sha256"] != row["trajectory_sha256"]:
+        return {**row, "recheck": "the second run's trajectory differs (not deterministic)"}
+    first, second = row["worst_step_cpu_ms"], again["worst_step_cpu_ms"]
+    low = {role: min(v for v in (first.get(role), second.get(role)) if v is not None)
+           for role in first if first.get(role) is not None or second.get(role) is not None}
+    return {**row, "worst_step_cpu_ms": low, "worst_step_cpu_ms_runs": [first, second],
+            "recheck": "same trajectory"}
 
 
 def _ran(row: dict[str, Any]) -> bool:
@@ -123,6 +149,11 @@ def print_totals(rows: list[dict[str, Any]]) -> None:
         differ = [name for name, a, b in pairs if a != b]
         print(f"mirror pairs differing in outcome: {len(differ)} of {len(pairs)}"
               + (": " + ", ".join(differ) if differ else ""))
+    checked = [r for r in ran if "recheck" in r]
+    if checked:
+        odd = [r["name"] for r in checked if r["recheck"] != "same trajectory"]
+        print(f"run again (worst step over the --recheck limit): {len(checked)}"
+              + (f"; not merged: {', '.join(odd)}" if odd else ", each the same trajectory"))
     ms, where = _worst(ran, "worst_step_cpu_ms")
     wall, wall_where = _worst(ran, "worst_step_ms")
     print(f"worst controller step: {ms:.2f} ms of CPU ({where}); "
@@ -156,6 +187,11 @@ def cmd_battery(args: argparse.Namespace) -> int:
         with Engine(args.scheduler, args.jobs, quiet=args.quiet) as engine:
             rows = [battery_row(r) for r in engine.run(plan(specs), on_row=keep,
                                                         what="battery: runs")]
+            if args.recheck is not None:
+                slow = [i for i, r in enumerate(rows) if _ran(r) and worst_cpu(r) > args.recheck]
+                again = engine.run(plan([specs[i] for i in slow]), what="battery: again")
+                for i, r in zip(slow, again, strict=True):
+                    rows[i] = merge_recheck(rows[i], battery_row(r))
     except EngineError as exc:
         print(f"swarm battery: {exc}", file=sys.stderr)
         return 2

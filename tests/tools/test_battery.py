@@ -7,7 +7,7 @@ import shutil
 from pathlib import Path
 
 import pytest
-from swarm_tools.battery import mirror_pairs
+from swarm_tools.battery import merge_recheck, mirror_pairs, worst_cpu
 from swarm_tools.cli import main
 
 from world_server.scenario import builtin_dir
@@ -53,3 +53,34 @@ def test_battery_of_nothing_loadable_is_a_usage_error(
     assert "missing.toml" in capsys.readouterr().err
     assert main(["battery", "paper-epuck-experiment", "--quiet",
                  "--rows", str(tmp_path / "no" / "such" / "dir.jsonl")]) == 2
+
+
+def test_a_recheck_keeps_each_role_s_lower_worst_step_of_two_same_runs() -> None:
+    row = {"name": "a", "clean": True, "trajectory_sha256": "h",
+           "worst_step_cpu_ms": {"leader": 5.4, "pusher": 0.2, "guider": 0.3}}
+    again = {"name": "a", "clean": True, "trajectory_sha256": "h",
+             "worst_step_cpu_ms": {"leader": 1.3, "pusher": 0.25, "guider": None}}
+    merged = merge_recheck(row, again)
+    assert merged["worst_step_cpu_ms"] == {"leader": 1.3, "pusher": 0.2, "guider": 0.3}
+    assert merged["worst_step_cpu_ms_runs"] == [row["worst_step_cpu_ms"],
+                                                again["worst_step_cpu_ms"]]
+    odd = merge_recheck(row, {**again, "trajectory_sha256": "other"})
+    assert odd["worst_step_cpu_ms"] == row["worst_step_cpu_ms"]
+    assert "not deterministic" in odd["recheck"]
+    lost = merge_recheck(row, {"name": "a", "failed": "worker lost"})
+    assert lost["worst_step_cpu_ms"] == row["worst_step_cpu_ms"]
+    assert "did not run" in lost["recheck"]
+    assert worst_cpu(row) == 5.4 and worst_cpu({"worst_step_cpu_ms": {}}) == 0.0
+
+
+def test_battery_recheck_runs_the_slow_files_again(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    one = tmp_path / "epuck.toml"
+    shutil.copy(builtin_dir() / "paper-epuck-experiment.toml", one)
+    code = main(["battery", str(one), "--set", "max_time=1.0", "--jobs", "1", "--quiet",
+                 "--json", "--recheck", "0"])
+    assert code == 0
+    out = capsys.readouterr().out
+    (row,) = json.loads(out.strip().splitlines()[-1])
+    assert row["recheck"] == "same trajectory" and len(row["worst_step_cpu_ms_runs"]) == 2
+    assert "run again (worst step over the --recheck limit): 1, each the same trajectory" in out
