@@ -258,6 +258,25 @@ def _visibility(start: Point, goal: Point, polys: Sequence[Poly], lo: Point, hi:
     return path
 
 
+def _beside(alongs: Sequence[float], lats: Sequence[float], L: float, side: float) -> float:
+    """How near a polygon wholly on the ``side`` of a leg (vertices at
+    ``alongs``, ``lats`` in the leg's frame) comes to the leg's line where it
+    lies alongside the leg (along 0..``L``): its nearest vertex there, or
+    where an edge crosses the leg's start or end. A corner behind the start
+    (the path turning away from the obstacle) is not beside the leg."""
+    best = math.inf
+    n = len(alongs)
+    for k in range(n):
+        a0, l0 = alongs[k], side * lats[k]
+        a1, l1 = alongs[(k + 1) % n], side * lats[(k + 1) % n]
+        if 0.0 <= a0 <= L:
+            best = min(best, l0)
+        for cut in (0.0, L):
+            if (a0 - cut) * (a1 - cut) < 0.0:
+                best = min(best, l0 + (l1 - l0) * (cut - a0) / (a1 - a0))
+    return best
+
+
 def hug(smap: StaticMap, path: Sequence[Point], band: tuple[float, float], target: float,
         lead: float, obstacle_clear: float, wall_clear: float,
         tail: float | None = None) -> list[Point]:
@@ -289,13 +308,16 @@ def hug(smap: StaticMap, path: Sequence[Point], band: tuple[float, float], targe
             lats = [(vx - ax) * nx + (vy - ay) * ny for vx, vy in poly]
             alongs = [(vx - ax) * ux + (vy - ay) * uy for vx, vy in poly]
             if min(lats) > 0:
-                d, side = min(lats), 1.0
+                side = 1.0
             elif max(lats) < 0:
-                d, side = -max(lats), -1.0
+                side = -1.0
             else:
                 continue
             s0, s1 = max(0.0, min(alongs)), min(L, max(alongs))
-            if s1 <= s0 or not (band[0] < d <= band[1]):
+            if s1 <= s0:
+                continue
+            d = _beside(alongs, lats, L, side)
+            if not band[0] < d <= band[1]:
                 continue
             bends.append((s0, s1, side * (d - target)))
         bends.sort()

@@ -122,6 +122,24 @@ def test_path_is_not_bent_for_an_obstacle_already_sensed_or_out_of_the_lane() ->
         assert all(abs(p[1] - 1.0) < 0.01 for p in path), path
 
 
+def test_a_leg_turning_away_from_a_box_is_not_bent_for_its_corner_behind_the_start() -> None:
+    # random71272-05-bend: the goal up and to the right, the box's top-left
+    # corner 0.35 m from the first leg's line but behind its start. Beside
+    # the leg the box is 0.49 m off: out of the band. Measured at the corner,
+    # the leg was bent 0.16 m towards the box over its first 0.37 m, a turn
+    # of 90 deg at the chain's front that the lead-in could not soften.
+    band = (0.235, 0.35)
+    box = _box(2.51, 0.055, 3.31, 0.705)
+    m = StaticMap((7.0, 5.0), (box,), (4.44, 3.81), 0.4)
+    path = planner.plan(m, (2.3, 1.0), 0.19, 0.35, 0.19, 0.0, band, 0.5, 0.16)
+    assert path == ((2.3, 1.0), (4.44, 3.81))
+    # The same box beside a leg along its length is still run next to.
+    m = StaticMap((7.0, 5.0), (box,), (6.3, 0.98), 0.4)
+    path = planner.plan(m, (2.3, 0.98), 0.19, 0.35, 0.19, 0.0, band, 0.5, 0.16)
+    beside = [p for p in path if 2.51 <= p[0] <= 3.31]
+    assert beside and all(math.isclose(p[1], 0.705 + 0.16) for p in beside)
+
+
 def test_no_bend_towards_two_obstacles_on_opposite_sides_that_overlap() -> None:
     band = (0.235, 0.35)
     m = StaticMap((7.0, 2.0), (_box(2.6, 0.15, 3.4, 0.75), _box(3.6, 1.25, 4.4, 1.85)),
