@@ -279,7 +279,7 @@ def _beside(alongs: Sequence[float], lats: Sequence[float], L: float, side: floa
 
 def hug(smap: StaticMap, path: Sequence[Point], band: tuple[float, float], target: float,
         lead: float, obstacle_clear: float, wall_clear: float,
-        tail: float | None = None) -> list[Point]:
+        tail: float | None = None, min_beside: float = 0.0) -> list[Point]:
     """``path`` pulled sideways towards obstacles that lie nearly beside it.
 
     An obstacle wholly on one side of a leg, overlapping it along the leg,
@@ -292,7 +292,10 @@ def hug(smap: StaticMap, path: Sequence[Point], band: tuple[float, float], targe
     walls the corridor where the leader and the pusher can sense it (the
     paper's preference for running next to obstacles). A bend that would
     come nearer than ``obstacle_clear`` to an obstacle, or ``wall_clear`` to
-    a wall, or that meets another on the other side, is not made."""
+    a wall, or that meets another on the other side, is not made; nor one
+    for an obstacle beside the leg for less than ``min_beside`` (it cannot
+    stand in for a guider there, and at a leg's start its bend was a step
+    sideways)."""
     out: list[Point] = [path[0]]
     for i in range(len(path) - 1):
         ax, ay = path[i]
@@ -314,7 +317,7 @@ def hug(smap: StaticMap, path: Sequence[Point], band: tuple[float, float], targe
             else:
                 continue
             s0, s1 = max(0.0, min(alongs)), min(L, max(alongs))
-            if s1 <= s0:
+            if s1 - s0 <= min_beside:
                 continue
             d = _beside(alongs, lats, L, side)
             if not band[0] < d <= band[1]:
@@ -354,13 +357,15 @@ def hug(smap: StaticMap, path: Sequence[Point], band: tuple[float, float], targe
 def plan(smap: StaticMap, start: Point, obstacle_clear: float, wall_clear: float,
          min_wall_clear: float, final_offset: float,
          hug_band: tuple[float, float] | None = None, hug_lead: float = 0.5,
-         hug_clear: float | None = None, hug_tail: float | None = None) -> tuple[Point, ...]:
+         hug_clear: float | None = None, hug_tail: float | None = None,
+         hug_min: float = 0.0) -> tuple[Point, ...]:
     """Waypoints from ``start`` to the goal, then ``final_offset`` m beyond it.
 
     ``hug_band``: see :func:`hug` (the path then runs ``hug_clear``, by
     default ``obstacle_clear``, from an obstacle whose nearest point lies
     within the band from it, and a bent leg keeps ``hug_clear`` from every
-    other obstacle too; ``hug_lead`` and ``hug_tail`` are its ramps).
+    other obstacle too; ``hug_lead`` and ``hug_tail`` are its ramps, and
+    ``hug_min`` its ``min_beside``).
 
     The final extension puts the leader where the chain of objects behind it
     is centred on the goal. Wall clearance ``wall_clear`` is tried first, then
@@ -381,7 +386,8 @@ def plan(smap: StaticMap, start: Point, obstacle_clear: float, wall_clear: float
         path = [start, goal]
     elif hug_band is not None:
         near = obstacle_clear if hug_clear is None else hug_clear
-        path = hug(smap, path, hug_band, near, hug_lead, near, min_wall_clear, hug_tail)
+        path = hug(smap, path, hug_band, near, hug_lead, near, min_wall_clear, hug_tail,
+                   hug_min)
     # A bend that ends at the goal repeats it: drop repeated points, or the
     # last leg has no direction and the extension below is lost.
     pts = [path[0]]

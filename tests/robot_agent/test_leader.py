@@ -146,6 +146,52 @@ def _centred_box(cx: float, cy: float, w: float, h: float) -> tuple[tuple[float,
             (cx - w / 2, cy + h / 2))
 
 
+def _turns(p: Sequence[Point], h: float = 0.0) -> list[float]:
+    """Each leg's turn from the one before (the first's from ``h``), deg."""
+    heads = [math.atan2(b[1] - a[1], b[0] - a[0]) for a, b in zip(p, p[1:], strict=False)]
+    return [math.degrees(math.remainder(b - a, 2 * math.pi))
+            for a, b in zip([h, *heads], heads, strict=False)]
+
+
+def test_where_a_box_blocks_the_lead_ins_turn_the_path_goes_straight_on_past_it() -> None:
+    # random17899-37-bend: the goal up and to the left, a box just ahead in
+    # the left row's lane. A lead-in leg turned 25 (or 12.5) deg runs into
+    # the box; without one the path turned 77 deg at the start, up the box's
+    # near face, and the chain jammed against the row on the outside. Now
+    # the legs go straight on under the box and turn past it, and the path
+    # turns by at most 25 deg a chain's length at a time to the goal.
+    from robot_agent.controllers import planner
+    from robot_agent.params import gains as _gains
+
+    box = _centred_box(3.05, 1.57, 0.70, 0.59)
+    cfg = config(StaticMap(size=(7.0, 5.0), obstacles=(box,), goal=(5.11, 3.49),
+                           goal_radius=0.4))
+    g = _gains(cfg)
+    s, _ = plan_ticks(LeaderController(), cfg, 2.3, 1.0)
+    turns = _turns(s.path)
+    assert turns[:2] == [0.0, 0.0] and max(abs(t) for t in turns) <= 25.0 + 1e-6
+    assert (5.11, 3.49) in s.path
+    clear = max(g.r, 0.14) + g.plan_clear
+    assert all(planner.segment_clearance(cfg.static_map, a, b, 0.01) >= clear - 1e-6
+               for a, b in zip(s.path, s.path[1:], strict=False))
+
+
+def test_a_lead_in_that_only_circles_the_goal_is_given_up() -> None:
+    # random71272-37-bend: past the box, legs turning 25 deg a chain's length
+    # at a time circle round the goal (inside their turn) and end in a turn
+    # of 153 deg. The lead-in gives up: the path is the one planned at the
+    # start, before the box cut the first leg short.
+    from robot_agent.controllers.leader import path as lpath
+    from robot_agent.params import gains as _gains
+
+    cfg = config(StaticMap(size=(7.0, 5.0), obstacles=(_centred_box(3.31, 1.48, 0.65, 0.41),),
+                           goal=(4.44, 4.01), goal_radius=0.4))
+    s, _ = plan_ticks(LeaderController(), cfg, 2.3, 1.0)
+    plan_from, _, _ = lpath._planner(cfg.static_map, cfg, _gains(cfg))
+    assert s.path == plan_from((2.3, 1.0))
+    assert abs(_turns(s.path)[0]) > 25.0
+
+
 def test_beside_a_box_that_walls_the_corridor_the_path_keeps_the_rows_width() -> None:
     # 0.6 x 0.45 m boxes on alternating sides, each 0.325 m from the axis:
     # the path is bent to run next to each (planner.hug), and the box face

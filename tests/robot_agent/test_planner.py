@@ -140,6 +140,23 @@ def test_a_leg_turning_away_from_a_box_is_not_bent_for_its_corner_behind_the_sta
     assert beside and all(math.isclose(p[1], 0.705 + 0.16) for p in beside)
 
 
+def test_a_box_beside_a_leg_for_less_than_a_slot_is_not_run_next_to() -> None:
+    # random17899-07-epuck, planned from where a lead-in leg ends just short
+    # of the box's end (e-puck scale): the box lies beside the leg for 1 cm.
+    # Bent towards it, the leg stepped 3.5 cm sideways at its start (86 deg).
+    m = StaticMap((1.6, 0.6), (_box(0.46, 0.12, 0.60, 0.22),), (1.35, 0.35), 0.1)
+    args = ((0.59, 0.3), 0.0525, 0.1225, 0.0525, 0.105, (0.08, 0.115), 0.16, 0.045)
+    assert planner.plan(m, *args, None, 0.08) == ((0.59, 0.3), (1.35, 0.35),
+                                                  planner.plan(m, *args)[-1])
+    bent = planner.plan(m, *args)
+    assert len(bent) > 3 and abs(bent[1][1] - 0.3) > 0.03 and abs(bent[1][0] - 0.59) < 0.01
+    # beside the leg for 0.14 m, more than the slot: run next to
+    m = StaticMap((1.6, 0.6), (_box(0.46, 0.12, 0.60, 0.22),), (1.35, 0.31), 0.1)
+    beside = [p for p in planner.plan(m, (0.3, 0.31), *args[1:], None, 0.08)
+              if 0.46 <= p[0] <= 0.60]
+    assert beside and all(math.isclose(p[1], 0.22 + 0.045) for p in beside)
+
+
 def test_no_bend_towards_two_obstacles_on_opposite_sides_that_overlap() -> None:
     band = (0.235, 0.35)
     m = StaticMap((7.0, 2.0), (_box(2.6, 0.15, 3.4, 0.75), _box(3.6, 1.25, 4.4, 1.85)),

@@ -17,6 +17,13 @@ from robot_agent.params import Gains
 #: :func:`plan`), and the most lead-in legs.
 TURN_MAX = math.radians(25.0)
 LEAD_MAX = 6
+#: The most lead-in legs once an obstacle has cut a leg's turn short, and
+#: how many chain lengths of the path ahead must then turn by TURN_MAX at most.
+LEAD_MAX_BLOCKED = 10
+BLOCKED_LOOK = 2.0
+#: A lead-in leg's turns, tried in this order: where an obstacle blocks the
+#: full turn, a leg turned by less, or straight on.
+LEAD_TURNS = (TURN_MAX, 0.5 * TURN_MAX, 0.0)
 
 
 def prepared(x: float, y: float, th: float, config: AgentConfig, g: Gains
@@ -57,7 +64,7 @@ def plan(s: LeaderState, x: float, y: float, th: float, config: AgentConfig,
     plan_from, chain, clear = _planner(smap, config, g)
     if s.lead_in is None:
         li = LeadIn((), (x, y), th, plan_from((x, y)))
-        got: LeadIn | tuple[Point, ...] = (*li.lead, *li.path) if _lead_done(li) else li
+        got: LeadIn | tuple[Point, ...] = (*li.lead, *li.path) if _lead_done(li, chain) else li
     else:
         got = _lead_step(s.lead_in, plan_from, smap, chain, clear, g.r)
     if isinstance(got, LeadIn):
@@ -104,10 +111,11 @@ def _planner(smap: StaticMap, config: AgentConfig, g: Gains
     # 2026-12-17-readme-notebook.md, "Running next to obstacles").
     ramp = 2 * (2 * g.r + g.eps)
     tail = max(ramp, g.chain) if three else None
+    # An obstacle beside a leg for less than a slot is not run next to.
 
     def plan_from(at: Point) -> tuple[Point, ...]:
         return planner.plan(smap, at, clear, g.plan_wall, clear, final_offset, band,
-                            ramp, near, tail)
+                            ramp, near, tail, 2 * g.r + g.eps)
 
     return plan_from, chain, clear
 
@@ -117,25 +125,62 @@ def _turn(path: Sequence[Point], h: float) -> float:
     return wrap(math.atan2(path[1][1] - path[0][1], path[1][0] - path[0][0]) - h)
 
 
-def _lead_done(li: LeadIn) -> bool:
+def _sharpest(path: Sequence[Point], h: float, length: float) -> float:
+    """The largest turn from heading ``h`` onto any leg of ``path`` that
+    starts within ``length`` of its start, rad."""
+    worst, run = 0.0, 0.0
+    for a, b in zip(path, path[1:], strict=False):
+        if run > length:
+            break
+        d = math.hypot(b[0] - a[0], b[1] - a[1])
+        if d > 1e-9:
+            worst = max(worst, abs(wrap(math.atan2(b[1] - a[1], b[0] - a[0]) - h)))
+        run += d
+    return worst
+
+
+def _lead_done(li: LeadIn, chain: float) -> bool:
     """Whether the lead-in is whole: its path's first turn is within
-    TURN_MAX, or it has LEAD_MAX legs."""
-    return len(li.path) < 2 or len(li.lead) >= LEAD_MAX or abs(_turn(li.path, li.h)) <= TURN_MAX
+    TURN_MAX, or it has LEAD_MAX legs. Once an obstacle has cut a leg's
+    turn short, the path's turns over the next ``chain`` m must all be
+    within TURN_MAX (the planned path from beside the obstacle turns round
+    its corner within a few centimetres), with up to LEAD_MAX_BLOCKED legs."""
+    if len(li.path) < 2:
+        return True
+    if li.fallback:
+        return len(li.lead) >= LEAD_MAX_BLOCKED or \
+            _sharpest(li.path, li.h, BLOCKED_LOOK * chain) <= TURN_MAX
+    return len(li.lead) >= LEAD_MAX or abs(_turn(li.path, li.h)) <= TURN_MAX
+
+
+def _whole(li: LeadIn, chain: float) -> tuple[Point, ...]:
+    """The path behind a whole lead-in; the path as it stood when an
+    obstacle first cut a leg short if the legs since have not brought its
+    turns within TURN_MAX (they circle round a goal inside the turn)."""
+    if li.fallback and _sharpest(li.path, li.h, BLOCKED_LOOK * chain) > TURN_MAX:
+        return li.fallback
+    return (*li.lead, *li.path)
 
 
 def _lead_step(li: LeadIn, plan_from: Callable[[Point], tuple[Point, ...]], smap: StaticMap,
                chain: float, clear: float, r: float) -> LeadIn | tuple[Point, ...]:
     """One more leg of the lead-in, a chain's length turned by TURN_MAX
-    towards the path (one planner call, from its end), or the whole path when
-    an obstacle is closer than ``clear`` to that leg."""
-    h = wrap(li.h + math.copysign(TURN_MAX, _turn(li.path, li.h)))
-    q = (li.at[0] + chain * math.cos(h), li.at[1] + chain * math.sin(h))
-    # the planner grows obstacles by up to 8 % more at their corners: from a
-    # leg that ends on the grown boundary it would find no path at all
-    if planner.segment_clearance(smap, li.at, q, 0.5 * r) < 1.1 * clear:
-        return (*li.lead, *li.path)
-    nxt = LeadIn((*li.lead, li.at), q, h, plan_from(q))
-    return (*nxt.lead, *nxt.path) if _lead_done(nxt) else nxt
+    towards the path (one planner call, from its end); where an obstacle is
+    closer than ``clear`` to that leg, turned by half as much or straight
+    on; the whole path when it is closer to each of them."""
+    sign = math.copysign(1.0, _turn(li.path, li.h))
+    for turn in LEAD_TURNS:
+        h = wrap(li.h + sign * turn)
+        q = (li.at[0] + chain * math.cos(h), li.at[1] + chain * math.sin(h))
+        # the planner grows obstacles by up to 8 % more at their corners: from a
+        # leg that ends on the grown boundary it would find no path at all
+        if planner.segment_clearance(smap, li.at, q, 0.5 * r) >= 1.1 * clear:
+            break
+    else:
+        return li.fallback or (*li.lead, *li.path)
+    fallback = li.fallback or ((*li.lead, *li.path) if turn < TURN_MAX else ())
+    nxt = LeadIn((*li.lead, li.at), q, h, plan_from(q), fallback)
+    return _whole(nxt, chain) if _lead_done(nxt, chain) else nxt
 
 
 def drive(path: Sequence[Point], seg: int, x: float, y: float, th: float, v: float,

@@ -87,6 +87,9 @@ class LeadIn(NamedTuple):
     at: Point
     h: float
     path: tuple[Point, ...]
+    fallback: tuple[Point, ...] = ()
+    """Once an obstacle has cut a leg's turn short (``path._lead_step``):
+    the whole path as it stood then; ``()`` before."""
 
 
 @dataclass(frozen=True, slots=True)
