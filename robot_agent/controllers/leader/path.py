@@ -109,13 +109,14 @@ def _planner(smap: StaticMap, config: AgentConfig, g: Gains
     # short ramp, its rear object rode out into the pocket beyond it.
     # Two objects keep the short ramp (docs/history/
     # 2026-12-17-readme-notebook.md, "Running next to obstacles").
-    ramp = 2 * (2 * g.r + g.eps)
+    slot = 2 * g.r + g.eps
+    ramp = 2 * slot
     tail = max(ramp, g.chain) if three else None
-    # An obstacle beside a leg for less than a slot is not run next to.
+    # An obstacle beside a leg for less than a slot (hug_min) is not run next to.
 
     def plan_from(at: Point) -> tuple[Point, ...]:
         return planner.plan(smap, at, clear, g.plan_wall, clear, final_offset, band,
-                            ramp, near, tail, 2 * g.r + g.eps)
+                            ramp, near, tail, slot)
 
     return plan_from, chain, clear
 
@@ -142,9 +143,10 @@ def _sharpest(path: Sequence[Point], h: float, length: float) -> float:
 def _lead_done(li: LeadIn, chain: float) -> bool:
     """Whether the lead-in is whole: its path's first turn is within
     TURN_MAX, or it has LEAD_MAX legs. Once an obstacle has cut a leg's
-    turn short, the path's turns over the next ``chain`` m must all be
-    within TURN_MAX (the planned path from beside the obstacle turns round
-    its corner within a few centimetres), with up to LEAD_MAX_BLOCKED legs."""
+    turn short, the path's turns over the next BLOCKED_LOOK chain lengths
+    (``chain`` m each) must all be within TURN_MAX (the planned path from
+    beside the obstacle turns round its corner within a few centimetres),
+    with up to LEAD_MAX_BLOCKED legs."""
     if len(li.path) < 2:
         return True
     if li.fallback:
