@@ -37,7 +37,9 @@ def register(sub: Any) -> None:
     p.add_argument("--json", action="store_true", help="print the rows as JSON, last line")
     p.add_argument("--rows", metavar="FILE",
                    help="append each run's row to FILE (JSON lines) as it ends: an "
-                        "interrupted battery keeps what it ran")
+                        "interrupted battery keeps what it ran; a file run again by "
+                        "--recheck gets a second row, the merged one (the last row of a "
+                        "name holds)")
     p.add_argument("--recheck", type=float, metavar="MS",
                    help="run again each file whose worst step took more than MS ms of CPU, "
                         "and keep each role's lower worst step of the two runs (the same "
@@ -182,6 +184,11 @@ def cmd_battery(args: argparse.Namespace) -> int:
             sink.write(json.dumps(battery_row(row)) + "\n")
             sink.flush()
 
+    def keep_merged(row: dict[str, Any]) -> None:
+        if sink is not None:
+            sink.write(json.dumps(row) + "\n")
+            sink.flush()
+
     specs = [RunSpec(f, fixed) for f in args.files]
     try:
         with Engine(args.scheduler, args.jobs, quiet=args.quiet) as engine:
@@ -192,6 +199,7 @@ def cmd_battery(args: argparse.Namespace) -> int:
                 again = engine.run(plan([specs[i] for i in slow]), what="battery: again")
                 for i, r in zip(slow, again, strict=True):
                     rows[i] = merge_recheck(rows[i], battery_row(r))
+                    keep_merged(rows[i])
     except EngineError as exc:
         print(f"swarm battery: {exc}", file=sys.stderr)
         return 2

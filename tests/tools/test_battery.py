@@ -77,10 +77,14 @@ def test_battery_recheck_runs_the_slow_files_again(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     one = tmp_path / "epuck.toml"
     shutil.copy(builtin_dir() / "paper-epuck-experiment.toml", one)
+    rows_file = tmp_path / "rows.jsonl"
     code = main(["battery", str(one), "--set", "max_time=1.0", "--jobs", "1", "--quiet",
-                 "--json", "--recheck", "0"])
+                 "--json", "--recheck", "0", "--rows", str(rows_file)])
     assert code == 0
     out = capsys.readouterr().out
     (row,) = json.loads(out.strip().splitlines()[-1])
     assert row["recheck"] == "same trajectory" and len(row["worst_step_cpu_ms_runs"]) == 2
+    # the rows file: the first run's row as it ended, then the merged one
+    first, merged = (json.loads(line) for line in rows_file.read_text().splitlines())
+    assert "recheck" not in first and merged == row
     assert "run again (worst step over the --recheck limit): 1, each the same trajectory" in out
