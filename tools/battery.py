@@ -181,25 +181,21 @@ def cmd_battery(args: argparse.Namespace) -> int:
 
     def keep(row: dict[str, Any]) -> None:
         if sink is not None:
-            sink.write(json.dumps(battery_row(row)) + "\n")
-            sink.flush()
-
-    def keep_merged(row: dict[str, Any]) -> None:
-        if sink is not None:
             sink.write(json.dumps(row) + "\n")
             sink.flush()
 
     specs = [RunSpec(f, fixed) for f in args.files]
     try:
         with Engine(args.scheduler, args.jobs, quiet=args.quiet) as engine:
-            rows = [battery_row(r) for r in engine.run(plan(specs), on_row=keep,
+            rows = [battery_row(r) for r in engine.run(plan(specs),
+                                                        on_row=lambda r: keep(battery_row(r)),
                                                         what="battery: runs")]
             if args.recheck is not None:
                 slow = [i for i, r in enumerate(rows) if _ran(r) and worst_cpu(r) > args.recheck]
                 again = engine.run(plan([specs[i] for i in slow]), what="battery: again")
                 for i, r in zip(slow, again, strict=True):
                     rows[i] = merge_recheck(rows[i], battery_row(r))
-                    keep_merged(rows[i])
+                    keep(rows[i])
     except EngineError as exc:
         print(f"swarm battery: {exc}", file=sys.stderr)
         return 2
