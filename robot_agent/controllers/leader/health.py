@@ -81,10 +81,8 @@ def assess(s: LeaderState, table: radio.Table, tick: int, x: float, y: float, re
     dead_t = tuple(sorted(dead))
     unheard = {e[0] for e in table if e[4] > g.dead_ticks and e[0] not in sent
                and e[0] not in dead_t and e[0] != radio.PUSHER}
-    rows = (tuple(i for i in s.rows[0] if i not in dead_t),
-            tuple(i for i in s.rows[1] if i not in dead_t))
-    h = Health(dead_t, unheard, rows, {i: (px, py) for i, px, py in s.est},
-               [t for t in s.travellers if t.id not in dead_t])
+    h = Health((), unheard, s.rows, {i: (px, py) for i, px, py in s.est}, list(s.travellers))
+    drop(h, dead_t)
     for rv in revived:
         readopt(h, rv, s, tick, x, y, g)
     return h
