@@ -176,20 +176,65 @@ def test_where_a_box_blocks_the_lead_ins_turn_the_path_goes_straight_on_past_it(
                for a, b in zip(s.path, s.path[1:], strict=False))
 
 
-def test_a_lead_in_that_only_circles_the_goal_is_given_up() -> None:
+def test_a_lead_in_that_circles_the_goal_is_planned_again_with_tighter_legs() -> None:
     # random71272-37-bend: past the box, legs turning 25 deg a chain's length
     # at a time circle round the goal (inside their turn) and end in a turn
-    # of 153 deg. The lead-in gives up: the path is the one planned at the
-    # start, before the box cut the first leg short.
+    # of 153 deg. The lead-in is planned again from the start with legs
+    # turning by up to 34 deg: straight on under the box, then round its end
+    # to the goal, no turn sharper than 34 deg. (Before, the path was the one
+    # planned at the start, turning 60 deg up the box's near face.)
+    from robot_agent.controllers.leader import path as lpath
+
+    goal = (4.44, 4.01)
+    cfg = config(StaticMap(size=(7.0, 5.0), obstacles=(_centred_box(3.31, 1.48, 0.65, 0.41),),
+                           goal=goal, goal_radius=0.4))
+    s, _ = plan_ticks(LeaderController(), cfg, 2.3, 1.0)
+    turns = _turns(s.path)
+    assert turns[0] == 0.0 and max(abs(t) for t in turns) <= 34.0 + 1e-6
+    assert 25.0 + 1e-6 < max(abs(t) for t in turns)
+    assert goal in s.path
+    assert math.degrees(lpath.TURN_TIGHT) == 34.0
+
+
+def test_a_lead_in_that_circles_the_goal_even_with_tighter_legs_is_given_up() -> None:
+    # random17899-29-bend: the goal (3.92, 3.58) lies inside the turn of legs
+    # turning 34 deg a chain's length from the box's end (x = 4.0) too. The
+    # lead-in gives up: the path is the one planned at the start, before the
+    # box cut the first leg short.
     from robot_agent.controllers.leader import path as lpath
     from robot_agent.params import gains as _gains
 
-    cfg = config(StaticMap(size=(7.0, 5.0), obstacles=(_centred_box(3.31, 1.48, 0.65, 0.41),),
-                           goal=(4.44, 4.01), goal_radius=0.4))
-    s, _ = plan_ticks(LeaderController(), cfg, 2.3, 1.0)
+    cfg = config(StaticMap(size=(7.0, 5.0), obstacles=(_centred_box(3.47, 1.57, 1.07, 0.48),),
+                           goal=(3.92, 3.58), goal_radius=0.4))
+    s, ticks = plan_ticks(LeaderController(), cfg, 2.3, 1.0)
     plan_from, _, _ = lpath._planner(cfg.static_map, cfg, _gains(cfg))
     assert s.path == plan_from((2.3, 1.0))
-    assert abs(_turns(s.path)[0]) > 25.0
+    assert abs(_turns(s.path)[0]) > 34.0
+    # both tries, a leg a tick: more than the ten legs of one
+    assert ticks > 1 + lpath.LEAD_MAX_BLOCKED
+
+
+def test_a_lead_in_leg_that_leads_into_a_dead_end_is_taken_back() -> None:
+    # random84286-37-bend: the goal (3.27, 4.23) above a box ahead on the
+    # left. The first leg, turned 25 deg into the box, is cut to 12.5 deg;
+    # from its end every leg runs into the box (a dead end), and the path
+    # turned 83 deg at the start, up the box's near face. Now that leg is
+    # taken back: the first leg goes straight on under the box, and the path
+    # turns round its end by at most 34 deg a chain's length at a time.
+    from robot_agent.controllers import planner
+    from robot_agent.params import gains as _gains
+
+    goal = (3.27, 4.23)
+    cfg = config(StaticMap(size=(7.0, 5.0), obstacles=(_centred_box(3.15, 1.79, 1.0, 0.7),),
+                           goal=goal, goal_radius=0.4))
+    g = _gains(cfg)
+    s, _ = plan_ticks(LeaderController(), cfg, 2.3, 1.0)
+    turns = _turns(s.path)
+    assert turns[0] == 0.0 and max(abs(t) for t in turns) <= 34.0 + 1e-6
+    assert goal in s.path
+    clear = max(g.r, 0.14) + g.plan_clear
+    assert all(planner.segment_clearance(cfg.static_map, a, b, 0.01) >= clear - 1e-6
+               for a, b in zip(s.path, s.path[1:], strict=False))
 
 
 def test_beside_a_box_that_walls_the_corridor_the_path_keeps_the_rows_width() -> None:

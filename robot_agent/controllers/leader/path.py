@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import replace
+from typing import NamedTuple
 
 from robot_agent.controllers import planner
 from robot_agent.controllers._common import clamp, wrap
@@ -21,9 +22,16 @@ LEAD_MAX = 6
 #: how many chain lengths of the path ahead must then turn by TURN_MAX at most.
 LEAD_MAX_BLOCKED = 10
 BLOCKED_LOOK = 2.0
-#: A lead-in leg's turns, tried in this order: where an obstacle blocks the
-#: full turn, a leg turned by less, or straight on.
-LEAD_TURNS = (TURN_MAX, 0.5 * TURN_MAX, 0.0)
+#: A lead-in leg's turns, as fractions of the sharpest, tried in this order:
+#: where an obstacle blocks the full turn, a leg turned by less, or straight on.
+LEAD_TURNS = (1.0, 0.5, 0.0)
+#: Where legs turning by TURN_MAX do not reach a path they accept (the goal
+#: lies inside their turn from where an obstacle lets the turn start), the
+#: lead-in is planned again with legs turning by up to this: the single kink
+#: the object chain was seen to pass (see ``chain`` in :func:`_planner`).
+TURN_TIGHT = math.radians(34.0)
+#: The most legs taken back from a dead end in one lead-in (:func:`_lead_step`).
+LEAD_BACKS = 3
 
 
 def prepared(x: float, y: float, th: float, config: AgentConfig, g: Gains
@@ -62,11 +70,14 @@ def plan(s: LeaderState, x: float, y: float, th: float, config: AgentConfig,
         return replace(s, path=((x, y), (x + math.cos(th), y + math.sin(th))), gamma=th,
                        est=est)
     plan_from, chain, clear = _planner(smap, config, g)
+    got: LeadIn | tuple[Point, ...]
     if s.lead_in is None:
-        li = LeadIn((), (x, y), th, plan_from((x, y)))
-        got: LeadIn | tuple[Point, ...] = (*li.lead, *li.path) if _lead_done(li, chain) else li
+        first = plan_from((x, y))
+        li = LeadIn((), (x, y), th, first, origin=(x, y, th), first=first)
+        got = (*li.lead, *li.path) if _lead_done(li, chain) else li
     else:
-        got = _lead_step(s.lead_in, plan_from, smap, chain, clear, g.r)
+        step = _lead_step(s.lead_in, plan_from, smap, chain, clear, g.r)
+        got = _again(s.lead_in, step.path) if isinstance(step, _GaveUp) else step
     if isinstance(got, LeadIn):
         return replace(s, lead_in=got, est=est)
     path = got
@@ -140,48 +151,83 @@ def _sharpest(path: Sequence[Point], h: float, length: float) -> float:
     return worst
 
 
+def _most(li: LeadIn) -> float:
+    """The sharpest turn of the lead-in's legs and of the path they lead to, rad."""
+    return TURN_TIGHT if li.tight else TURN_MAX
+
+
 def _lead_done(li: LeadIn, chain: float) -> bool:
     """Whether the lead-in is whole: its path's first turn is within
-    TURN_MAX, or it has LEAD_MAX legs. Once an obstacle has cut a leg's
+    :func:`_most`, or it has LEAD_MAX legs. Once an obstacle has cut a leg's
     turn short, the path's turns over the next BLOCKED_LOOK chain lengths
-    (``chain`` m each) must all be within TURN_MAX (the planned path from
-    beside the obstacle turns round its corner within a few centimetres),
-    with up to LEAD_MAX_BLOCKED legs."""
+    (``chain`` m each) must all be within it (the planned path from beside
+    the obstacle turns round its corner within a few centimetres), with up
+    to LEAD_MAX_BLOCKED legs."""
     if len(li.path) < 2:
         return True
     if li.fallback:
         return len(li.lead) >= LEAD_MAX_BLOCKED or \
-            _sharpest(li.path, li.h, BLOCKED_LOOK * chain) <= TURN_MAX
-    return len(li.lead) >= LEAD_MAX or abs(_turn(li.path, li.h)) <= TURN_MAX
+            _sharpest(li.path, li.h, BLOCKED_LOOK * chain) <= _most(li)
+    return len(li.lead) >= LEAD_MAX or abs(_turn(li.path, li.h)) <= _most(li)
 
 
-def _whole(li: LeadIn, chain: float) -> tuple[Point, ...]:
-    """The path behind a whole lead-in; the path as it stood when an
-    obstacle first cut a leg short if the legs since have not brought its
-    turns within TURN_MAX (they circle round a goal inside the turn)."""
-    if li.fallback and _sharpest(li.path, li.h, BLOCKED_LOOK * chain) > TURN_MAX:
-        return li.fallback
+class _GaveUp(NamedTuple):
+    """The lead-in ended in its fallback: the path as it stood when an obstacle
+    first cut a leg short."""
+
+    path: tuple[Point, ...]
+
+
+def _whole(li: LeadIn, chain: float) -> tuple[Point, ...] | _GaveUp:
+    """The path behind a whole lead-in; given up for the path as it stood
+    when an obstacle first cut a leg short if the legs since have not
+    brought its turns within :func:`_most` (they circle round a goal inside
+    the turn)."""
+    if li.fallback and _sharpest(li.path, li.h, BLOCKED_LOOK * chain) > _most(li):
+        return _GaveUp(li.fallback)
     return (*li.lead, *li.path)
 
 
+def _again(li: LeadIn, gave_up: tuple[Point, ...]) -> LeadIn | tuple[Point, ...]:
+    """After legs turning by TURN_MAX gave up, the lead-in from the start
+    again with legs turning by up to TURN_TIGHT; after those gave up too,
+    the path the first legs fell back to."""
+    if li.tight:
+        return li.loose
+    x, y, th = li.origin
+    return LeadIn((), (x, y), th, li.first, origin=li.origin, first=li.first, tight=True,
+                  loose=gave_up)
+
+
 def _lead_step(li: LeadIn, plan_from: Callable[[Point], tuple[Point, ...]], smap: StaticMap,
-               chain: float, clear: float, r: float) -> LeadIn | tuple[Point, ...]:
-    """One more leg of the lead-in, a chain's length turned by TURN_MAX
-    towards the path (one planner call, from its end); where an obstacle is
-    closer than ``clear`` to that leg, turned by half as much or straight
-    on; the whole path when it is closer to each of them."""
-    sign = math.copysign(1.0, _turn(li.path, li.h))
-    for turn in LEAD_TURNS:
-        h = wrap(li.h + sign * turn)
+               chain: float, clear: float, r: float
+               ) -> LeadIn | tuple[Point, ...] | _GaveUp:
+    """One more leg of the lead-in, a chain's length turned by
+    :func:`_most` towards the path (one planner call, from its end); where
+    an obstacle is closer than ``clear`` to that leg, turned by half as much
+    or straight on. Where it is closer to each of them (a dead end), the
+    last leg that was turned by more than it had to is taken back and
+    turned by less (up to LEAD_BACKS times); else the whole path."""
+    need = _turn(li.path, li.h)
+    most = _most(li)
+    for k in range(li.skip, len(LEAD_TURNS)):
+        # never past the path's own heading: a leg that overshot it zig-zagged
+        turn = min(LEAD_TURNS[k] * most, abs(need))
+        h = wrap(li.h + math.copysign(turn, need))
         q = (li.at[0] + chain * math.cos(h), li.at[1] + chain * math.sin(h))
         # the planner grows obstacles by up to 8 % more at their corners: from a
         # leg that ends on the grown boundary it would find no path at all
         if planner.segment_clearance(smap, li.at, q, 0.5 * r) >= 1.1 * clear:
             break
     else:
-        return li.fallback or (*li.lead, *li.path)
-    fallback = li.fallback or ((*li.lead, *li.path) if turn < TURN_MAX else ())
-    nxt = LeadIn((*li.lead, li.at), q, h, plan_from(q), fallback)
+        if li.back is not None and li.backs < LEAD_BACKS:
+            return _lead_step(li.back._replace(backs=li.backs + 1), plan_from, smap, chain,
+                              clear, r)
+        return _GaveUp(li.fallback) if li.fallback else (*li.lead, *li.path)
+    fallback = li.fallback or ((*li.lead, *li.path) if turn < most else ())
+    back = li._replace(skip=k + 1) if k + 1 < len(LEAD_TURNS) else li.back
+    nxt = li._replace(lead=(*li.lead, li.at), at=q, h=h, path=plan_from(q), fallback=fallback,
+                      skip=0, back=back)
     return _whole(nxt, chain) if _lead_done(nxt, chain) else nxt
 
 

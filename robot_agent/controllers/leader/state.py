@@ -90,6 +90,23 @@ class LeadIn(NamedTuple):
     fallback: tuple[Point, ...] = ()
     """Once an obstacle has cut a leg's turn short (``path._lead_step``):
     the whole path as it stood then; ``()`` before."""
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """The leader's pose when the path was first planned (x, y, heading)."""
+    first: tuple[Point, ...] = ()
+    """The path planned from there, before any leg."""
+    tight: bool = False
+    """Planned again with legs turning by up to ``path.TURN_TIGHT``: the
+    legs turning by ``path.TURN_MAX`` did not reach a path they accept."""
+    loose: tuple[Point, ...] = ()
+    """When ``tight``: the path the ``TURN_MAX`` legs fell back to."""
+    skip: int = 0
+    """How many of ``path.LEAD_TURNS`` the next leg skips (taken back: they
+    led into a dead end)."""
+    back: LeadIn | None = None
+    """The lead-in before the last leg that was turned by more than it had
+    to, to take it back from a dead end; None when there is none."""
+    backs: int = 0
+    """Legs taken back so far."""
 
 
 @dataclass(frozen=True, slots=True)
