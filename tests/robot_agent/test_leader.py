@@ -182,7 +182,7 @@ def test_a_lead_in_that_circles_the_goal_is_planned_again_with_tighter_legs() ->
     # of 153 deg. The lead-in is planned again from the start with legs
     # turning by up to 34 deg: straight on under the box, then round its end
     # to the goal, no turn sharper than 34 deg. (Before, the path was the one
-    # planned at the start, turning 60 deg up the box's near face.)
+    # planned at the start, turning 57 deg up the box's near face.)
     from robot_agent.controllers.leader import path as lpath
 
     goal = (4.44, 4.01)
