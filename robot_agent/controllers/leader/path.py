@@ -153,7 +153,7 @@ def _sharpest(path: Sequence[Point], h: float, length: float) -> float:
 
 def _most(li: LeadIn) -> float:
     """The sharpest turn of the lead-in's legs and of the path they lead to, rad."""
-    return TURN_TIGHT if li.tight else TURN_MAX
+    return TURN_TIGHT if li.loose else TURN_MAX
 
 
 def _lead_done(li: LeadIn, chain: float) -> bool:
@@ -192,11 +192,10 @@ def _again(li: LeadIn, gave_up: tuple[Point, ...]) -> LeadIn | tuple[Point, ...]
     """After legs turning by TURN_MAX gave up, the lead-in from the start
     again with legs turning by up to TURN_TIGHT; after those gave up too,
     the path the first legs fell back to."""
-    if li.tight:
+    if li.loose:
         return li.loose
     x, y, th = li.origin
-    return LeadIn((), (x, y), th, li.first, origin=li.origin, first=li.first, tight=True,
-                  loose=gave_up)
+    return LeadIn((), (x, y), th, li.first, origin=li.origin, first=li.first, loose=gave_up)
 
 
 def _lead_step(li: LeadIn, plan_from: Callable[[Point], tuple[Point, ...]], smap: StaticMap,

@@ -94,11 +94,10 @@ class LeadIn(NamedTuple):
     """The leader's pose when the path was first planned (x, y, heading)."""
     first: tuple[Point, ...] = ()
     """The path planned from there, before any leg."""
-    tight: bool = False
-    """Planned again with legs turning by up to ``path.TURN_TIGHT``: the
-    legs turning by ``path.TURN_MAX`` did not reach a path they accept."""
     loose: tuple[Point, ...] = ()
-    """When ``tight``: the path the ``TURN_MAX`` legs fell back to."""
+    """Once the legs turning by ``path.TURN_MAX`` have given up, and the
+    lead-in is planned again with legs turning by up to ``path.TURN_TIGHT``:
+    the path those first legs fell back to; ``()`` before."""
     skip: int = 0
     """How many of ``path.LEAD_TURNS`` the next leg skips (taken back: they
     led into a dead end)."""
