@@ -205,8 +205,8 @@ def _lead_step(li: LeadIn, plan_from: Callable[[Point], tuple[Point, ...]], smap
     :func:`_most` towards the path (one planner call, from its end); where
     an obstacle is closer than ``clear`` to that leg, turned by half as much
     or straight on. Where it is closer to each of them (a dead end), the
-    last leg that was turned by more than it had to is taken back and
-    turned by less (up to LEAD_BACKS times); else the whole path."""
+    last leg that had a smaller turn left to try is taken back and turned
+    by less (up to LEAD_BACKS times); else the whole path."""
     need = _turn(li.path, li.h)
     most = _most(li)
     for k in range(li.skip, len(LEAD_TURNS)):

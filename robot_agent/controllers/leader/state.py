@@ -102,8 +102,8 @@ class LeadIn(NamedTuple):
     """How many of ``path.LEAD_TURNS`` the next leg skips (taken back: they
     led into a dead end)."""
     back: LeadIn | None = None
-    """The lead-in before the last leg that was turned by more than it had
-    to, to take it back from a dead end; None when there is none."""
+    """The lead-in before the last leg that had a smaller turn left to try,
+    to take it back from a dead end; None when there is none."""
     backs: int = 0
     """Legs taken back so far."""
 
